@@ -8,6 +8,7 @@
 #include <map>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -61,11 +62,26 @@ class ParamReader {
 CommonConfig parse_common(ParamReader& r);
 std::vector<ParamSpec> common_param_specs();
 
+// What one run of a stage took: its wall time, timed by the harness, and the parts that
+// a stage times itself because they are someone else's work. Embree's stages report
+// "embree_call" (rtcBuildBVH alone) apart from "prepare" and "convert" (ours), so that
+// Embree is charged with its own call only.
+inline constexpr const char* kEmbreeCallPart = "embree_call";
+struct StageTime {
+  double ms = 0.0;
+  std::vector<std::pair<std::string, double>> parts;  // in the order the stage reported them
+};
+
 struct BuildContext {
   const Scene& scene;         // the scene the tree is for (for refit: the new one)
   const BuildInput& input;    // bounds and centroids of its included triangles
   const CommonConfig& common;
   Executor& exec;
+  StageTime* time = nullptr;  // where a stage reports its parts; null when nobody asks
+
+  void report_part(const char* name, double ms) const {
+    if (time) time->parts.emplace_back(name, ms);
+  }
 };
 
 // A configured stage, ready to run: builders fill an empty tree, passes rewrite one.
@@ -108,9 +124,10 @@ class Pipeline {
 
   // Builds the tree for `scene`. `refit_to`, when given, is the scene the refit pass
   // moves the tree to (same triangle count; it becomes the tree's scene from there on).
-  // `stage_ms`, when given, receives the wall time of each stage (builder first).
+  // `stage_times`, when given, receives the wall time of each stage (builder first)
+  // and the parts the stage reported.
   Tree run(const Scene& scene, const BuildInput& input, Executor& exec, const Scene* refit_to = nullptr,
-           std::vector<double>* stage_ms = nullptr) const;
+           std::vector<StageTime>* stage_times = nullptr) const;
   std::vector<std::string> stage_names() const;
 
   const std::string& text() const { return text_; }

@@ -16,32 +16,47 @@
 // References in a leaf are sorted and de-duplicated, so the result does not depend on
 // the order in which Embree's parallel partitions leave them.
 //
+// Timing: the stage reports "prepare" (the primitive array), "embree_call" (the
+// rtcBuildBVH call alone, what choosing Embree costs a user, who traces Embree's own
+// nodes) and "convert" (ours) apart; results carry the call as build.embree_call_ms.
+// The callbacks that run inside the call do only what any user's must: allocate,
+// link, keep the ids (and under HIGH the clipped boxes).
+//
 // Limits: Embree's leaves hold at most 32 primitives (RTC_BUILD_MAX_PRIMITIVES_PER_LEAF),
 // so max_leaf_size above 32 is refused rather than silently lowered. Debian's Embree is
 // built with internal assertions on.
 //
 // When to choose them: as the yardstick. embree_medium is what a production renderer's
 // fast build gives; embree_high shows what spatial splits are worth on a scene (8-17%
-// on architectural scenes, nothing on closed meshes, per ANCHORS.md).
+// on architectural scenes, nothing on closed meshes, as measured in docs/builders.md).
 #include <embree3/rtcore.h>
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <tbb/parallel_invoke.h>
+#include <tbb/parallel_reduce.h>
 
 #include <algorithm>
 #include <atomic>
+#include <bit>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <mutex>
 #include <string>
 #include <vector>
 
-#include "builders/builder.hpp"
+#include "builders/embree.hpp"
+#include "builders/detail/huge_pages.hpp"
 #include "builders/detail/top_down.hpp"
 #include "core/error.hpp"
 
 namespace bvhlab {
 namespace {
 
-constexpr uint32_t kEmbreeMaxLeaf = RTC_BUILD_MAX_PRIMITIVES_PER_LEAF;
-constexpr float kEmbreeLargest = 1.844e18f;
+constexpr uint32_t kEmbreeMaxLeaf = kEmbreeMaxLeafSize;
+static_assert(kEmbreeMaxLeafSize == RTC_BUILD_MAX_PRIMITIVES_PER_LEAF);
+constexpr uint32_t kPrepareGrain = 1u << 14;
 
 // Errors arrive through a callback; keep the last one to turn it into an exception.
 std::mutex g_error_mutex;
@@ -73,8 +88,12 @@ RTCDevice embree_device() {
 }
 
 // Embree-side nodes, allocated with rtcThreadLocalAlloc and freed with the RTCBVH.
+// `nodes` and `refs` are the sizes of the node's subtree in our layout, filled in by
+// the conversion's first pass.
 struct ENode {
   uint32_t is_leaf;
+  uint32_t nodes;
+  uint32_t refs;
 };
 struct EInner : ENode {
   uint32_t child_count;
@@ -82,18 +101,25 @@ struct EInner : ENode {
 };
 struct ELeaf : ENode {
   uint32_t count;
-  Aabb box;                                                   // union of its references' boxes
+  Aabb box;                                                   // HIGH only: union of its references' boxes
   uint32_t* ids() { return reinterpret_cast<uint32_t*>(this + 1); }  // `count` local indices follow
 };
 
 struct UserData {
-  std::vector<Triangle> triangles;  // HIGH only: by local index, one memory access per split
+  // HIGH only: vertices by local index, one memory access per split. Plain floats, so
+  // the array is filled by the parallel copy alone (no serial fill first).
+  struct Vertices {
+    float v[3][3];
+  };
+  detail::HugeBuffer<Vertices> triangles;
   std::atomic<bool> bad_node{false};
+  std::atomic<bool> unsized{false};  // a node's children were not built before it
 };
 
 void* create_node(RTCThreadLocalAllocator alloc, unsigned int child_count, void* user) {
   auto* n = static_cast<EInner*>(rtcThreadLocalAlloc(alloc, sizeof(EInner), 16));
   n->is_leaf = 0;
+  n->nodes = n->refs = 0;  // not known until set_node_children
   n->child_count = 0;
   n->child[0] = n->child[1] = nullptr;
   if (child_count < 1 || child_count > 2) static_cast<UserData*>(user)->bad_node = true;
@@ -107,17 +133,40 @@ void set_node_children(void* node, void** children, unsigned int child_count, vo
     return;
   }
   n->child_count = child_count;
-  for (unsigned i = 0; i < child_count; ++i) n->child[i] = static_cast<ENode*>(children[i]);
+  uint32_t nodes = 1, refs = 0;
+  bool sized = true;
+  for (unsigned i = 0; i < child_count; ++i) {
+    auto* c = static_cast<ENode*>(children[i]);
+    n->child[i] = c;
+    nodes += c->nodes;
+    refs += c->refs;
+    sized &= c->nodes != 0;
+  }
+  // Embree 3 calls this once the children are built (bottom-up), so their sizes are
+  // known and the conversion needs no pass of its own to find them. Two additions per
+  // node, inside Embree's call; a single child takes its parent's place in our layout.
+  if (child_count == 1) --nodes;
+  if (sized) {
+    n->nodes = nodes;
+    n->refs = refs;
+  } else {
+    static_cast<UserData*>(user)->unsized = true;
+  }
 }
 
 void set_node_bounds(void*, const RTCBounds**, unsigned int, void*) {
   // Inner boxes are recomputed bottom-up from the leaves after conversion.
 }
 
+// Runs inside Embree's call and does what a user's leaf callback does (Embree's own
+// bvh_builder tutorial likewise): keep the ids and the box of the primitives it is
+// handed, which are in cache here and would be a random read per leaf later.
 void* create_leaf(RTCThreadLocalAllocator alloc, const RTCBuildPrimitive* prims, size_t count, void*) {
   auto* l = static_cast<ELeaf*>(rtcThreadLocalAlloc(alloc, sizeof(ELeaf) + count * sizeof(uint32_t), 16));
   l->is_leaf = 1;
   l->count = static_cast<uint32_t>(count);
+  l->nodes = 1;
+  l->refs = l->count;  // HIGH may repeat an id within a leaf: sized again after the build
   l->box = Aabb{};
   for (size_t i = 0; i < count; ++i) {
     l->box.extend(Aabb{Vec3(prims[i].lower_x, prims[i].lower_y, prims[i].lower_z),
@@ -137,8 +186,7 @@ void* create_leaf(RTCThreadLocalAllocator alloc, const RTCBuildPrimitive* prims,
 void split_primitive(const RTCBuildPrimitive* prim, unsigned int dim, float pos, RTCBounds* lout, RTCBounds* rout,
                      void* user) {
   const auto* u = static_cast<const UserData*>(user);
-  const Triangle& t = u->triangles[prim->primID];
-  const float v[3][3] = {{t.v0.x, t.v0.y, t.v0.z}, {t.v1.x, t.v1.y, t.v1.z}, {t.v2.x, t.v2.y, t.v2.z}};
+  const auto& v = u->triangles[prim->primID].v;
   constexpr float kInf = std::numeric_limits<float>::infinity();
   float lmin[3] = {kInf, kInf, kInf}, lmax[3] = {-kInf, -kInf, -kInf};
   float rmin[3] = {kInf, kInf, kInf}, rmax[3] = {-kInf, -kInf, -kInf};
@@ -181,26 +229,163 @@ void split_primitive(const RTCBuildPrimitive* prim, unsigned int dim, float pos,
   out(rmin, rmax, rout);
 }
 
-struct EmbreeConfig {
-  RTCBuildQuality quality = RTC_BUILD_QUALITY_MEDIUM;
+// The conversion to the common layout: depth first, left first, pairs adjacent (the
+// layout of detail/top_down.hpp), each leaf's references sorted and de-duplicated.
+// It is parallel because every node's position follows from subtree sizes (nodes and
+// references): the children of a node whose pair is at c have their descendants from
+// c + 2 (left) and from c + 2 + nodes(left) - 1 (right), their references from the
+// parent's first (left) and after the left's (right). The sizes are summed by
+// set_node_children as Embree finishes each node; under HIGH, where a leaf may hold
+// two pieces of one triangle, a parallel pass de-duplicates the leaves and sums them
+// again. Leaf boxes are the union of the references' boxes in sorted order (see
+// emit_subtree for how that is had cheaply) and inner boxes merge(left, right), so the bytes are those of the serial depth-first walk
+// (convert_serial below, kept as the tests' oracle) whatever the thread count. Tasks
+// are spawned by depth, not by size: no size is needed to place them.
+constexpr int kConvertSpawnDepth = 12;  // up to 4096 tasks per pass
+
+// A single child (not seen with a branching factor of 2, but allowed by the API) takes
+// its parent's place.
+const ENode* skip_single(const ENode* n) {
+  while (!n->is_leaf && static_cast<const EInner*>(n)->child_count == 1) n = static_cast<const EInner*>(n)->child[0];
+  return n;
+}
+
+void size_subtree(ENode* n, int depth) {
+  n = const_cast<ENode*>(skip_single(n));
+  if (n->is_leaf) {
+    auto* l = static_cast<ELeaf*>(n);
+    uint32_t* ids = l->ids();
+    std::sort(ids, ids + l->count);  // at most 32 (or twice that under HIGH): no heap
+    l->count = static_cast<uint32_t>(std::unique(ids, ids + l->count) - ids);
+    l->nodes = 1;
+    l->refs = l->count;
+    return;
+  }
+  auto* inner = static_cast<EInner*>(n);
+  BVHLAB_CHECK(inner->child_count == 2 && inner->child[0] && inner->child[1]);
+  if (depth < kConvertSpawnDepth) {
+    tbb::parallel_invoke([&] { size_subtree(inner->child[0], depth + 1); },
+                         [&] { size_subtree(inner->child[1], depth + 1); });
+  } else {
+    size_subtree(inner->child[0], depth + 1);
+    size_subtree(inner->child[1], depth + 1);
+  }
+  const ENode* l = skip_single(inner->child[0]);
+  const ENode* r = skip_single(inner->child[1]);
+  inner->nodes = 1 + l->nodes + r->nodes;
+  inner->refs = l->refs + r->refs;
+}
+
+bool has_zero(const Aabb& b) {
+  return b.min.x == 0.f || b.min.y == 0.f || b.min.z == 0.f || b.max.x == 0.f || b.max.y == 0.f || b.max.z == 0.f;
+}
+
+struct ConvertTarget {
+  const BuildInput& in;
+  Tree& tree;
+  bool leaf_box_from_refs;  // no spatial splits: a leaf's box is its triangles' boxes
+  bool clipped;             // HIGH: create_leaf's boxes may be of clipped pieces
+  bool identity_ids;        // no triangle excluded: in.ids[k] == k
 };
 
-// Depth-first, left first, pairs adjacent: the layout of detail/top_down.hpp.
-void convert(const ENode* root, const BuildInput& in, Tree& tree) {
+// Insertion sort: leaves hold at most 32 ids (64 under HIGH), most of them one or two.
+void sort_small(uint32_t* v, uint32_t n) {
+  for (uint32_t i = 1; i < n; ++i) {
+    const uint32_t x = v[i];
+    uint32_t j = i;
+    for (; j > 0 && v[j - 1] > x; --j) v[j] = v[j - 1];
+    v[j] = x;
+  }
+}
+
+// Writes leaf `l` at `slot` and returns its box.
+Aabb emit_leaf(const ConvertTarget& t, const ELeaf* cl, uint32_t slot, uint32_t ref_base) {
+  auto* l = const_cast<ELeaf*>(cl);
+  uint32_t* ids = l->ids();
+  const uint32_t count = l->count;
+  // Sorted here unless the sizing pass did it (then this finds them in order); an id
+  // repeated in a leaf was removed by that pass, which runs whenever one can occur.
+  sort_small(ids, count);
+  uint32_t* refs = t.tree.refs.data() + ref_base;
+  for (uint32_t k = 0; k < count; ++k) {
+    BVHLAB_CHECK_LT(ids[k], t.in.size());
+    BVHLAB_CHECK(k == 0 || ids[k - 1] != ids[k]);
+    // With nothing excluded the local index is the triangle id, and in Embree's
+    // order the lookup would be a cache miss per leaf.
+    refs[k] = t.identity_ids ? ids[k] : t.in.ids[ids[k]];
+  }
+  // Without spatial splits Embree's primitives are our triangle boxes, so the box
+  // create_leaf took is their union in Embree's order, equal to the union in sorted
+  // order but for the sign of a zero (min and max keep the first of -0 and +0). Only
+  // a box with a zero is summed again, in sorted order, for the serial walk's bytes.
+  Aabb box = l->box;
+  if (t.leaf_box_from_refs && (t.clipped || (count > 1 && has_zero(box))))
+    box = detail::leaf_bounds(0, count, [&](uint32_t k) { return t.in.bounds[ids[k]]; });
+  t.tree.nodes[slot] = detail::make_leaf(box, ref_base, count);
+  return box;
+}
+
+// Writes the subtree of `n` with its root at `slot` and returns the root's box. Kept
+// apart from the parallel top levels, whose task objects would swell every frame.
+Aabb emit_serial(const ConvertTarget& t, const ENode* n, uint32_t slot, uint32_t desc_base, uint32_t ref_base) {
+  n = skip_single(n);
+  if (n->is_leaf) return emit_leaf(t, static_cast<const ELeaf*>(n), slot, ref_base);
+  const auto* inner = static_cast<const EInner*>(n);
+  const ENode* left = skip_single(inner->child[0]);
+  const uint32_t c = desc_base;
+  const Aabb lb = emit_serial(t, left, c, c + 2, ref_base);
+  const Aabb rb = emit_serial(t, inner->child[1], c + 1, c + 2 + left->nodes - 1, ref_base + left->refs);
+  const Aabb box = merge(lb, rb);
+  t.tree.nodes[slot] = detail::make_inner(box, c);
+  return box;
+}
+
+Aabb emit_subtree(const ConvertTarget& t, const ENode* n, uint32_t slot, uint32_t desc_base, uint32_t ref_base,
+                  int depth) {
+  if (depth >= kConvertSpawnDepth) return emit_serial(t, n, slot, desc_base, ref_base);
+  n = skip_single(n);
+  if (n->is_leaf) return emit_leaf(t, static_cast<const ELeaf*>(n), slot, ref_base);
+  const auto* inner = static_cast<const EInner*>(n);
+  const ENode* left = skip_single(inner->child[0]);
+  const uint32_t c = desc_base;
+  Aabb lb, rb;
+  tbb::parallel_invoke(
+      [&] { lb = emit_subtree(t, left, c, c + 2, ref_base, depth + 1); },
+      [&] { rb = emit_subtree(t, inner->child[1], c + 1, c + 2 + left->nodes - 1, ref_base + left->refs, depth + 1); });
+  const Aabb box = merge(lb, rb);
+  t.tree.nodes[slot] = detail::make_inner(box, c);
+  return box;
+}
+
+// References beyond one per triangle mean spatial splits happened (Embree places every
+// primitive at least once; check_tree verifies it); otherwise every leaf box is the
+// union of whole-triangle boxes, as invariant 2 asks without flag bit 0.
+void convert(ENode* root, const BuildInput& in, Tree& tree, bool spatial, bool need_sizing) {
+  if (spatial || need_sizing) size_subtree(root, 0);
+  const ENode* r = skip_single(root);
+  tree.spatial_splits = r->refs != in.size();
+  detail::reserve_huge(tree.nodes, r->nodes);
+  detail::reserve_huge(tree.refs, r->refs);
+  tree.nodes.resize(r->nodes);
+  tree.refs.resize(r->refs);
+  emit_subtree(ConvertTarget{in, tree, !tree.spatial_splits, spatial, in.size() == in.triangle_count}, r, 0, 1, 0, 0);
+}
+
+// The serial walk the parallel conversion must reproduce byte for byte (tests only):
+// a stack, children pushed right then left, leaf boxes recomputed afterwards.
+void convert_serial(const ENode* root, const BuildInput& in, Tree& tree) {
   struct Entry {
     const ENode* node;
     uint32_t slot;
   };
+  tree = Tree{};
   tree.nodes.assign(1, Node{});
   std::vector<Entry> stack{{root, 0}};
   std::vector<uint32_t> ids;
   while (!stack.empty()) {
     Entry e = stack.back();
     stack.pop_back();
-    const ENode* n = e.node;
-    // A single child (not seen with a branching factor of 2, but allowed by the API)
-    // takes its parent's place.
-    while (!n->is_leaf && static_cast<const EInner*>(n)->child_count == 1) n = static_cast<const EInner*>(n)->child[0];
+    const ENode* n = skip_single(e.node);
     if (n->is_leaf) {
       auto* l = const_cast<ELeaf*>(static_cast<const ELeaf*>(n));
       ids.assign(l->ids(), l->ids() + l->count);
@@ -219,8 +404,6 @@ void convert(const ENode* root, const BuildInput& in, Tree& tree) {
     stack.push_back({inner->child[1], c + 1});
     stack.push_back({inner->child[0], c});
   }
-  // A triangle referenced twice means spatial splits happened; otherwise every leaf box
-  // is the union of whole-triangle boxes, as invariant 2 asks without flag bit 0.
   std::vector<uint8_t> seen(in.size(), 0);
   for (uint32_t r : tree.refs) {
     BVHLAB_CHECK_LT(r, in.size());
@@ -234,38 +417,69 @@ void convert(const ENode* root, const BuildInput& in, Tree& tree) {
   map_refs_to_ids(tree, in);
 }
 
-void build_embree(Tree& tree, const BuildContext& ctx, const EmbreeConfig& cfg) {
+double ms_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+
+// Embree's depth limit, from what the tree can need. rtcDefaultBuildArguments() says
+// 32, and Embree's builders stop following their heuristic MIN_LARGE_LEAF_LEVELS (8)
+// levels above the limit, splitting at the middle instead, and fail with "depth limit
+// reached" if a node is still too big for those levels. A Morton tree spends at least
+// one of its 30 code bits per level and then halves runs of equal codes, so it needs
+// at most 30 + log2(n) levels; 32 cut the elephant's LOW tree short (SAH 42.52, where
+// this gives 41.04) and failed on meshes whose detail is unevenly spread. The SAH
+// builders go as deep as their splits take them and fall back on the same middle
+// splits near the limit.
+unsigned embree_max_depth(uint32_t n) { return 40u + static_cast<unsigned>(std::bit_width(n)); }
+
+RTCBuildQuality rtc_quality(EmbreeQuality q) {
+  return q == EmbreeQuality::Low ? RTC_BUILD_QUALITY_LOW : q == EmbreeQuality::High ? RTC_BUILD_QUALITY_HIGH : RTC_BUILD_QUALITY_MEDIUM;
+}
+
+}  // namespace
+
+void build_embree(Tree& tree, const BuildContext& ctx, EmbreeQuality quality, Tree* serial_oracle) {
   const BuildInput& in = ctx.input;
   tree = Tree{};
   const uint32_t n = in.size();
   if (n == 0) return;  // Embree is never asked to build nothing
 
+  const auto t_prepare = std::chrono::steady_clock::now();
   RTCDevice device = embree_device();
-  const bool spatial = cfg.quality == RTC_BUILD_QUALITY_HIGH;
-  std::vector<RTCBuildPrimitive> prims(spatial ? size_t(2) * n : n);
-  float largest = 0.f;
-  for (uint32_t k = 0; k < n; ++k) {
-    const Aabb& b = in.bounds[k];
-    prims[k] = RTCBuildPrimitive{b.min.x, b.min.y, b.min.z, 0u, b.max.x, b.max.y, b.max.z, k};
-    largest = std::max({largest, std::fabs(b.min.x), std::fabs(b.min.y), std::fabs(b.min.z), std::fabs(b.max.x),
+  const bool spatial = quality == EmbreeQuality::High;
+  // Unfilled: the parallel loop below writes every record Embree reads (the spare
+  // capacity of HIGH is Embree's to write).
+  detail::HugeBuffer<RTCBuildPrimitive> prims = detail::huge_buffer<RTCBuildPrimitive>(spatial ? size_t(2) * n : n);
+  const float largest = tbb::parallel_reduce(
+      tbb::blocked_range<uint32_t>(0, n, kPrepareGrain), 0.f,
+      [&](const tbb::blocked_range<uint32_t>& r, float m) {
+        for (uint32_t k = r.begin(); k != r.end(); ++k) {
+          const Aabb& b = in.bounds[k];
+          prims[k] = RTCBuildPrimitive{b.min.x, b.min.y, b.min.z, 0u, b.max.x, b.max.y, b.max.z, k};
+          m = std::max({m, std::fabs(b.min.x), std::fabs(b.min.y), std::fabs(b.min.z), std::fabs(b.max.x),
                         std::fabs(b.max.y), std::fabs(b.max.z)});
-  }
+        }
+        return m;
+      },
+      [](float a, float b) { return std::max(a, b); });  // exact: max does not round
   // Embree bounds what it takes by FLT_LARGE = 1.844e18 (as for ray values), and its
   // binned builders abort on an assertion beyond ~1e37 (measured: a sphere scaled to
   // 1e38, MEDIUM and HIGH). A clear refusal instead of a crash.
   if (largest > kEmbreeLargest) {
-    const char* name = cfg.quality == RTC_BUILD_QUALITY_LOW ? "embree_low"
-                       : cfg.quality == RTC_BUILD_QUALITY_HIGH ? "embree_high"
-                                                               : "embree_medium";
     char buf[32];
     std::snprintf(buf, sizeof buf, "%.4g", double(largest));
-    throw InputError(std::string(name) + ": " + ctx.scene.name + " has coordinates up to " + buf +
+    throw InputError("embree_" + to_string(quality) + ": " + ctx.scene.name + " has coordinates up to " + buf +
                      "; Embree's builders take |coordinate| <= 1.844e18 (use one of bvhlab's builders)");
   }
   UserData user;
   if (spatial) {
-    user.triangles.resize(n);
-    for (uint32_t k = 0; k < n; ++k) user.triangles[k] = ctx.scene.triangles[in.ids[k]];
+    user.triangles = detail::huge_buffer<UserData::Vertices>(n);
+    tbb::parallel_for(tbb::blocked_range<uint32_t>(0, n, kPrepareGrain), [&](const tbb::blocked_range<uint32_t>& r) {
+      for (uint32_t k = r.begin(); k != r.end(); ++k) {
+        const Triangle& t = ctx.scene.triangles[in.ids[k]];
+        user.triangles[k] = {{{t.v0.x, t.v0.y, t.v0.z}, {t.v1.x, t.v1.y, t.v1.z}, {t.v2.x, t.v2.y, t.v2.z}}};
+      }
+    });
   }
 
   RTCBVH bvh = rtcNewBVH(device);
@@ -276,17 +490,18 @@ void build_embree(Tree& tree, const BuildContext& ctx, const EmbreeConfig& cfg) 
   } release{bvh};
 
   RTCBuildArguments args = rtcDefaultBuildArguments();
-  args.buildQuality = cfg.quality;
+  args.buildQuality = rtc_quality(quality);
   args.buildFlags = RTC_BUILD_FLAG_NONE;
   args.maxBranchingFactor = 2;
+  args.maxDepth = embree_max_depth(n);
   args.minLeafSize = ctx.common.min_leaf_size;
   args.maxLeafSize = ctx.common.max_leaf_size;
   args.traversalCost = ctx.common.ct;
   args.intersectionCost = ctx.common.ci;
   args.bvh = bvh;
-  args.primitives = prims.data();
+  args.primitives = prims.get();
   args.primitiveCount = n;
-  args.primitiveArrayCapacity = prims.size();
+  args.primitiveArrayCapacity = spatial ? size_t(2) * n : n;
   args.createNode = create_node;
   args.setNodeChildren = set_node_children;
   args.setNodeBounds = set_node_bounds;
@@ -298,16 +513,26 @@ void build_embree(Tree& tree, const BuildContext& ctx, const EmbreeConfig& cfg) 
     std::lock_guard<std::mutex> lock(g_error_mutex);
     g_last_error.clear();
   }
+  ctx.report_part("prepare", ms_since(t_prepare));
+  const auto t_call = std::chrono::steady_clock::now();
   void* root = rtcBuildBVH(&args);
+  ctx.report_part(kEmbreeCallPart, ms_since(t_call));
   if (!root) {
     std::lock_guard<std::mutex> lock(g_error_mutex);
     throw InternalError("embree: rtcBuildBVH returned no tree: " + (g_last_error.empty() ? "(no error reported)" : g_last_error));
   }
   if (user.bad_node) throw InternalError("embree: a node with other than 1 or 2 children");
-  convert(static_cast<const ENode*>(root), in, tree);
+  const auto t_convert = std::chrono::steady_clock::now();
+  if (serial_oracle) convert_serial(static_cast<const ENode*>(root), in, *serial_oracle);  // before convert() sorts the leaves
+  // Under HIGH a leaf may hold two pieces of one triangle, so its reference count is
+  // known only once the leaf is de-duplicated: a sizing pass of its own.
+  convert(static_cast<ENode*>(root), in, tree, spatial, user.unsized);
+  ctx.report_part("convert", ms_since(t_convert));
 }
 
-RegistryEntry embree_entry(const char* name, RTCBuildQuality quality, const char* summary) {
+namespace {
+
+RegistryEntry embree_entry(const char* name, EmbreeQuality quality, const char* summary) {
   std::string stage = name;
   return RegistryEntry{
       name,
@@ -321,18 +546,16 @@ RegistryEntry embree_entry(const char* name, RTCBuildQuality quality, const char
           throw InputError(stage + ": max_leaf_size=" + std::to_string(res["max_leaf_size"].get<uint32_t>()) +
                            " is not valid; Embree's leaves hold at most " + std::to_string(kEmbreeMaxLeaf) +
                            " primitives, expected an integer in 1.." + std::to_string(kEmbreeMaxLeaf));
-        EmbreeConfig cfg;
-        cfg.quality = quality;
-        return [cfg](Tree& tree, const BuildContext& ctx) { build_embree(tree, ctx, cfg); };
+        return [quality](Tree& tree, const BuildContext& ctx) { build_embree(tree, ctx, quality); };
       },
   };
 }
 
-BVHLAB_REGISTER(embree_entry("embree_low", RTC_BUILD_QUALITY_LOW,
+BVHLAB_REGISTER(embree_entry("embree_low", EmbreeQuality::Low,
                              "Embree 3 rtcBuildBVH LOW (Morton codes), binary; a fast-build reference (max_leaf_size <= 32)"));
-BVHLAB_REGISTER(embree_entry("embree_medium", RTC_BUILD_QUALITY_MEDIUM,
+BVHLAB_REGISTER(embree_entry("embree_medium", EmbreeQuality::Medium,
                              "Embree 3 rtcBuildBVH MEDIUM (binned SAH), binary; the reference for binned_sah (max_leaf_size <= 32)"));
-BVHLAB_REGISTER(embree_entry("embree_high", RTC_BUILD_QUALITY_HIGH,
+BVHLAB_REGISTER(embree_entry("embree_high", EmbreeQuality::High,
                              "Embree 3 rtcBuildBVH HIGH (binned SAH + spatial splits), binary; may reference a triangle twice (max_leaf_size <= 32)"));
 
 }  // namespace

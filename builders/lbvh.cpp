@@ -201,7 +201,7 @@ class LbvhBuilder {
   // Writes the subtree of range [a, b] (gap g) at `pos`; its descendants go to the
   // block starting at `region`: children at region and region+1, then the left
   // child's descendants, then the right child's.
-  void emit(std::vector<Node>& out, uint32_t a, uint32_t b, uint32_t g, uint32_t pos, uint32_t region) const {
+  void emit(NodeArray& out, uint32_t a, uint32_t b, uint32_t g, uint32_t pos, uint32_t region) const {
     Node& node = out[pos];
     if (a == b || inner_nodes_[g] == 1) {
       node.bounds = a == b ? in_.bounds[order_[a]] : inner_box_[g].aabb();

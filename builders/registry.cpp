@@ -216,8 +216,8 @@ std::vector<std::string> Pipeline::stage_names() const {
 }
 
 Tree Pipeline::run(const Scene& scene, const BuildInput& input, Executor& exec, const Scene* refit_to,
-                   std::vector<double>* stage_ms) const {
-  if (stage_ms) stage_ms->clear();
+                   std::vector<StageTime>* stage_times) const {
+  if (stage_times) stage_times->clear();
   Tree tree;
   BuildInput refit_input;
   const Scene* cur = &scene;
@@ -235,11 +235,12 @@ Tree Pipeline::run(const Scene& scene, const BuildInput& input, Executor& exec, 
       cur = refit_to;
       cur_in = &refit_input;
     }
-    BuildContext ctx{*cur, *cur_in, common_, exec};
+    StageTime st;
+    BuildContext ctx{*cur, *cur_in, common_, exec, stage_times ? &st : nullptr};
     const auto t0 = std::chrono::steady_clock::now();
     exec.run([&] { stages_[i].fn(tree, ctx); });
-    if (stage_ms)
-      stage_ms->push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+    st.ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    if (stage_times) stage_times->push_back(std::move(st));
   }
   return tree;
 }

@@ -4,7 +4,10 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <memory>
+#include <new>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "core/geometry.hpp"
@@ -21,8 +24,33 @@ struct alignas(32) Node {  // 32 bytes: two nodes per 64-byte cache line
 static_assert(sizeof(Node) == 32, "Node must match the 32-byte on-disk layout");
 static_assert(offsetof(Node, first) == 24 && offsetof(Node, count) == 28);
 
+// The allocator of a tree's node array: resize() and emplace_back() without a value
+// leave the new nodes unwritten instead of filling them. Every builder writes each node
+// it adds, most of them from parallel passes, and a fill first was a serial pass over
+// tens of MB that also took every first-touch page fault on one thread (15 ms of the
+// 2.8M-node conversion of Embree's LOW tree, measured). Node is an implicit-lifetime
+// aggregate, so the allocated storage holds its objects. Give a value (Node{},
+// resize(n, Node{})) where a node is read before it is written.
+template <class T>
+struct NoFillAllocator {
+  using value_type = T;
+  NoFillAllocator() = default;
+  template <class U>
+  NoFillAllocator(const NoFillAllocator<U>&) noexcept {}
+  T* allocate(size_t n) { return std::allocator<T>().allocate(n); }
+  void deallocate(T* p, size_t n) noexcept { std::allocator<T>().deallocate(p, n); }
+  template <class U>
+  void construct(U*) noexcept {}
+  template <class U, class... Args>
+  void construct(U* p, Args&&... args) {
+    ::new (static_cast<void*>(p)) U(std::forward<Args>(args)...);
+  }
+  friend bool operator==(const NoFillAllocator&, const NoFillAllocator&) { return true; }
+};
+using NodeArray = std::vector<Node, NoFillAllocator<Node>>;
+
 struct Tree {
-  std::vector<Node> nodes;
+  NodeArray nodes;
   std::vector<uint32_t> refs;    // triangle indices into the scene
   bool spatial_splits = false;   // flag bit 0: a triangle may be referenced more than once
 };

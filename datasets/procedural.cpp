@@ -252,6 +252,25 @@ const std::vector<Generator>& generators() {
            }
          });
        }},
+      {"deep",
+       "a scene whose Morton tree is deep: a tiny triangle at 2^-k on each axis for k = 0..9 (30 triangles "
+       "that each split off one level of the code) and n tiny triangles clustered within 2^-14 of the origin, "
+       "in one grid cell, below them",
+       {{"n", true, 20000, 1, 10'000'000, "clustered triangles"}, {"seed", true, 1, 0, 9.007199254740992e15, "generator seed"}},
+       [](const Values& p) {
+         SplitMix64 rng(uint64_t(p.at("seed")));
+         std::vector<Triangle> out;
+         auto tiny = [&](Vec3 c, float s) { out.push_back({c, c + Vec3(s, 0.f, 0.f), c + Vec3(0.f, s, 0.f)}); };
+         for (int k = 0; k < 10; ++k)
+           for (int axis = 0; axis < 3; ++axis) {
+             Vec3 c(0.f);
+             c[axis] = std::ldexp(1.f, -k);
+             tiny(c, 0x1p-24f);
+           }
+         for (size_t i = 0, n = size_t(p.at("n")); i < n; ++i)
+           tiny(draw3([&] { return rng.uniform(0.f, 0x1p-14f); }), 0x1p-24f);
+         return out;
+       }},
       {"soup",
        "an n x n grid of unit quads (2 n^2 triangles) as a soup: every triangle has its own vertices, "
        "and every other triangle's winding is flipped",

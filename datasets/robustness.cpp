@@ -19,6 +19,7 @@ std::vector<CorpusScene> robustness_corpus() {
       {"proc:sphere:n=4@translate=1e7", "a unit sphere 1e7 from the origin: float spacing is 1, the mesh is 2 units wide"},
       {"proc:flat", "random triangles in the plane z = 0: zero extent on one axis"},
       {"proc:teapot_in_stadium", "a small dense object in a huge sparse box"},
+      {"proc:deep", "a dense cluster 30 Morton levels down: trees deeper than Embree's default depth limit of 32"},
       {"proc:identical:n=1000000", "10^6 copies of one triangle"},
       {"proc:soup", "a grid mesh with duplicated vertices and every other triangle's winding flipped"},
   };

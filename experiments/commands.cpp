@@ -72,6 +72,7 @@ void add_evaluation(Json& j, const Scene& scene, const Tree& tree, const EvalSpe
                     {"tri_tests", {{"mean", s.tri_tests.mean}, {"p99", s.tri_tests.p99}, {"max", s.tri_tests.max}}},
                     {"hits", s.hits},
                     {"agree_with_reference", s.agree_with_reference},
+                    {"ties", s.ties},
                     {"reference", s.reference_kind},
                     {"disagreements", s.disagreements.size()},
                     {"time_ms", s.time_ms},
@@ -169,17 +170,27 @@ Measured measure(const MeasureSpec& spec, const Scene& scene, const Scene* refit
   Measured m;
   std::vector<double> times;
   std::vector<std::vector<double>> stage_times;  // [stage][run]
+  // [stage][part name][run], parts in the order the stage first reported them
+  std::vector<std::vector<std::pair<std::string, std::vector<double>>>> part_times;
   const unsigned total = spec.runs > 1 ? spec.runs + 1 : 1;  // the first of several is a warm-up
   const uint64_t hash = scene_hash(final_scene);
   for (unsigned r = 0; r < total; ++r) {
     const auto t0 = std::chrono::steady_clock::now();
-    std::vector<double> st;
+    std::vector<StageTime> st;
     Tree t = pipeline.run(scene, input, exec, refit_to, &st);
     const auto t1 = std::chrono::steady_clock::now();
     if (total == 1 || r > 0) {
       times.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count());
       stage_times.resize(st.size());
-      for (size_t k = 0; k < st.size(); ++k) stage_times[k].push_back(st[k]);
+      part_times.resize(st.size());
+      for (size_t k = 0; k < st.size(); ++k) {
+        stage_times[k].push_back(st[k].ms);
+        for (const auto& [name, ms] : st[k].parts) {
+          auto it = std::find_if(part_times[k].begin(), part_times[k].end(), [&](const auto& p) { return p.first == name; });
+          if (it == part_times[k].end()) it = part_times[k].insert(part_times[k].end(), {name, {}});
+          it->second.push_back(ms);
+        }
+      }
     }
     std::string b = encode_tree(t, final_scene.triangle_count(), hash);
     if (r == 0) {
@@ -204,11 +215,22 @@ Measured measure(const MeasureSpec& spec, const Scene& scene, const Scene* refit
                 {"threads", exec.threads()},
                 {"memory_bytes", m.tree.nodes.size() * sizeof(Node) + m.tree.refs.size() * sizeof(uint32_t)},
                 {"peak_rss_bytes", peak_rss_bytes()}};
-  // Per stage, so that a pass (treelet, refit) can be judged apart from its builder.
+  // Per stage, so that a pass (treelet, refit) can be judged apart from its builder,
+  // and per part where a stage timed someone else's work apart from its own.
   Json stages = Json::array();
   const auto names = pipeline.stage_names();
-  for (size_t k = 0; k < names.size() && k < stage_times.size(); ++k)
-    stages.push_back({{"stage", names[k]}, {"time_ms", time_stats(stage_times[k])}});
+  for (size_t k = 0; k < names.size() && k < stage_times.size(); ++k) {
+    Json st{{"stage", names[k]}, {"time_ms", time_stats(stage_times[k])}};
+    if (!part_times[k].empty()) {
+      st["parts"] = Json::object();
+      for (const auto& [name, ms] : part_times[k]) st["parts"][name] = time_stats(ms);
+    }
+    // Embree's own call, beside the whole stage: what choosing Embree costs a user, who
+    // then traces Embree's nodes and never needs our conversion.
+    if (k == 0 && st.contains("parts") && st["parts"].contains(kEmbreeCallPart))
+      j["build"]["embree_call_ms"] = st["parts"][kEmbreeCallPart];
+    stages.push_back(std::move(st));
+  }
   j["build"]["stages"] = stages;
   add_tree_metrics(j, final_scene, m.tree, pipeline.common().ct, pipeline.common().ci);
   j["valid"] = m.violations.empty();

@@ -13,6 +13,7 @@
 #include <random>
 
 #include "builders/builder.hpp"
+#include "builders/embree.hpp"
 #include "core/check_tree.hpp"
 #include "core/error.hpp"
 #include "core/executor.hpp"
@@ -20,6 +21,7 @@
 #include "datasets/robustness.hpp"
 #include "datasets/scenes.hpp"
 #include "metrics/sah.hpp"
+#include "metrics/tree_stats.hpp"
 #include "traversal/rays.hpp"
 #include "traversal/reference.hpp"
 #include "traversal/traverse.hpp"
@@ -388,4 +390,49 @@ TEST_CASE("coordinates near the float limit: ours build and cover, Embree's refu
     }
   }
   CHECK_NOTHROW(build("embree_medium", load_scene("proc:sphere:n=3@scale=1e18", true), 2));
+}
+
+TEST_CASE("Embree's tree is converted in parallel to the bytes of the serial depth-first walk", "[builders][embree]") {
+  // The same Embree build converted both ways (Embree's own build need not repeat).
+  std::vector<Scene> scenes = hand_scenes();
+  scenes.push_back(load_scene("proc:deep", true));
+  scenes.push_back(load_scene("proc:flat", true));  // zero coordinates: leaf boxes summed again in sorted order
+  scenes.push_back(load_scene("proc:teapot_in_stadium", true));
+  for (const auto& name : default_scenes()) scenes.push_back(load_scene(name, true));
+  for (const Scene& s : scenes) {
+    const BuildInput in = make_build_input(s);
+    for (const EmbreeQuality q : {EmbreeQuality::Low, EmbreeQuality::Medium, EmbreeQuality::High}) {
+      for (unsigned threads : {1u, 2u}) {
+        INFO(s.name << " embree_" << to_string(q) << " threads " << threads);
+        Executor exec(threads);
+        CommonConfig common;
+        StageTime time;
+        BuildContext ctx{s, in, common, exec, &time};
+        Tree parallel, serial;
+        exec.run([&] { build_embree(parallel, ctx, q, &serial); });
+        REQUIRE(encode_tree(parallel, s.triangle_count(), 0) == encode_tree(serial, s.triangle_count(), 0));
+        REQUIRE(check_tree(parallel, s, common.max_leaf_size).empty());
+        if (s.included_count() == 0) continue;
+        // The parts: Embree's call apart from our own work, each timed.
+        REQUIRE(time.parts.size() == 3);
+        CHECK(time.parts[0].first == "prepare");
+        CHECK(time.parts[1].first == kEmbreeCallPart);
+        CHECK(time.parts[2].first == "convert");
+        for (const auto& [part, ms] : time.parts) CHECK(ms > 0.0);
+      }
+    }
+  }
+}
+
+TEST_CASE("embree_low builds trees deeper than Embree's default depth limit", "[builders][embree]") {
+  // proc:deep spends 30 Morton levels on its path to a cluster of 20000 triangles, which
+  // then needs 12 more: rtcDefaultBuildArguments()'s maxDepth of 32 fails there with
+  // "depth limit reached" (checked when the limit was added).
+  const Scene s = load_scene("proc:deep", true);
+  for (const char* name : {"embree_low", "embree_medium", "embree_high", "lbvh"}) {
+    INFO(name);
+    const Tree t = build(name, s, 2);
+    REQUIRE(check_tree(t, s, max_leaf_of(name)).empty());
+    if (std::string(name) == "embree_low") CHECK(tree_stats(t).max_depth > 32);
+  }
 }

@@ -560,6 +560,50 @@ TEST_CASE("agreement lists every disagreement", "[traversal]") {
   CHECK(compare_hits({}, {}, Query::ClosestHit, "embree").fraction == 1.0);
 }
 
+TEST_CASE("a tie with Embree: another triangle hit at our t that our rule does not prefer", "[traversal]") {
+  // Triangles 0 and 1 coincide at z = 1; triangle 2 lies behind them at z = 2.
+  const Triangle near{{-1, -1, 1}, {1, -1, 1}, {0, 1, 1}}, far{{-1, -1, 2}, {1, -1, 2}, {0, 1, 2}};
+  const Scene s = test::scene_of({near, near, far});
+  const Ray ray{{0, 0, 0}, {0, 0, 1}, 0.f, std::numeric_limits<float>::infinity()};
+  const Hit h0{0, 1.f, 0, 0}, h1{1, 1.f, 0, 0}, h2{2, 2.f, 0, 0};
+  CHECK(is_tie(s, ray, h0, h1));    // Embree named the copy: both right
+  CHECK_FALSE(is_tie(s, ray, h1, h0));  // our rule prefers 0 at the same t: we missed it
+  CHECK_FALSE(is_tie(s, ray, h2, h0));  // Embree's is closer: we missed it
+  CHECK_FALSE(is_tie(s, ray, h0, h2));  // Embree's is farther: not the same t
+  CHECK_FALSE(is_tie(s, ray, h0, h0));
+  CHECK_FALSE(is_tie(s, ray, h0, Hit{}));
+  // A triangle our test does not hit is no tie, whatever Embree said.
+  const Ray aside{{5, 5, 0}, {0, 0, 1}, 0.f, std::numeric_limits<float>::infinity()};
+  CHECK_FALSE(is_tie(s, aside, h0, h1));
+}
+
+TEST_CASE("a correct tree agrees fully with Embree on a scene whose every triangle has a twin", "[traversal]") {
+  // Above the brute-force limit, so Embree is the reference; each twin is hit at the
+  // same t as the original, and Embree may name either. Random triangles share no
+  // edges, so the twins are the only ambiguity.
+  Scene s = load_scene("proc:random:n=12000", true);
+  REQUIRE(2 * s.triangle_count() > kBruteForceMaxTriangles);
+  const size_t n = s.triangles.size();
+  for (size_t i = 0; i < n; ++i) s.triangles.push_back(s.triangles[i]);
+  s.classify();
+  Executor exec(2);
+  const Tree t = Pipeline::parse("binned_sah").run(s, make_build_input(s), exec);
+  EvalOptions o;
+  o.rays.width = o.rays.height = 128;
+  o.embree_native = false;
+  o.timing_repeats = 1;
+  const EvalResult r = evaluate(s, t, {"primary", "diffuse"}, o);
+  uint64_t ties = 0;
+  for (const RaySetEval& e : r.rays) {
+    INFO(e.name);
+    CHECK(e.reference_kind == "embree");
+    CHECK(e.agree_with_reference == 1.0);
+    CHECK(e.disagreements.empty());
+    ties += e.ties;
+  }
+  CHECK(ties > 0);  // Embree named the other twin somewhere, and it was judged a tie
+}
+
 TEST_CASE("evaluate: every field on a small scene, and an empty scene", "[traversal]") {
   const Scene s = random_scene(2000, 8, 0.05f);
   const Tree t = median_tree(s, 4);

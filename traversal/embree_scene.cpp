@@ -14,7 +14,6 @@ namespace bvhlab {
 
 namespace {
 
-constexpr float kEmbreeLarge = 1.844E18f;  // Embree's FLT_LARGE bound on ray components
 constexpr size_t kRayGrain = 256;
 
 double ms_since(std::chrono::steady_clock::time_point t0) {
@@ -30,7 +29,7 @@ void check_device(RTCDevice dev, const char* what) {
   }
 }
 
-bool component_ok(float x) { return std::isfinite(x) && std::fabs(x) <= kEmbreeLarge; }
+bool component_ok(float x) { return std::isfinite(x) && std::fabs(x) <= kEmbreeLargest; }
 
 RTCRay to_rtc(const Ray& r) {
   RTCRay ray;
@@ -46,15 +45,6 @@ RTCRay to_rtc(const Ray& r) {
 }
 
 }  // namespace
-
-std::string to_string(EmbreeQuality q) {
-  switch (q) {
-    case EmbreeQuality::Low: return "low";
-    case EmbreeQuality::Medium: return "medium";
-    case EmbreeQuality::High: return "high";
-  }
-  return "?";
-}
 
 RTCDevice embree_native_device() {
   // One device per process: devices own thread pools and are expensive to create.

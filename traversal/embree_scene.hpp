@@ -21,6 +21,7 @@
 #include <string>
 #include <vector>
 
+#include "core/embree_limits.hpp"
 #include "core/executor.hpp"
 #include "core/scene.hpp"
 #include "traversal/intersect.hpp"
@@ -32,8 +33,6 @@ namespace bvhlab {
 // "occluded"); t, u, v are then 0.
 inline constexpr uint32_t kHitUnknownTriangle = UINT32_MAX - 1;
 
-enum class EmbreeQuality { Low, Medium, High };
-std::string to_string(EmbreeQuality q);  // "low", "medium", "high"
 
 // The process-wide device (function-local static, created on first use). Throws
 // InternalError if Embree cannot create one.

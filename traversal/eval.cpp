@@ -120,6 +120,7 @@ EvalResult evaluate(const Scene& scene, const Tree& tree, const std::vector<std:
     r.hits = count_hits(hits);
     Agreement a = agree_with_reference(scene, s.rays, s.query, hits, exec, oracle.get(), opt.brute_force_max);
     r.agree_with_reference = a.fraction;
+    r.ties = a.ties;
     r.reference_kind = a.reference_kind;
     r.disagreements = std::move(a.disagreements);
 

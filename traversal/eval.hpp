@@ -58,7 +58,8 @@ struct RaySetEval {
   uint64_t count = 0;
   CountSummary node_tests, tri_tests;
   uint64_t hits = 0;
-  double agree_with_reference = 1.0;
+  double agree_with_reference = 1.0;         // ties count as agreement
+  uint64_t ties = 0;                         // Embree named another triangle at our t (reference.hpp)
   std::string reference_kind;                // "brute_force" or "embree"
   std::vector<Disagreement> disagreements;   // every ray that disagreed, in ray order
   double time_ms = 0.0;                      // single thread, median

@@ -59,6 +59,17 @@ Agreement compare_hits(std::span<const Hit> ours, std::span<const Hit> ref, Quer
   return a;
 }
 
+bool is_tie(const Scene& scene, const Ray& ray, const Hit& ours, const Hit& ref) {
+  if (!ours.hit() || !ref.hit() || ours.tri == ref.tri || ref.tri >= scene.triangle_count()) return false;
+  const RayPrecomp rp(ray);
+  float t, u, v;
+  if (!intersect_triangle(rp, scene.triangles[ref.tri], ray.tmax, t, u, v)) return false;
+  // Closer by our rule would mean our traversal missed it: a real disagreement.
+  if (closer(t, ref.tri, ours)) return false;
+  const double a = ours.t, b = t;
+  return std::fabs(a - b) <= kAgreeRelT * std::max(std::fabs(a), std::fabs(b));
+}
+
 Agreement agree_with_reference(const Scene& scene, std::span<const Ray> rays, Query q, std::span<const Hit> ours,
                                Executor& exec, const EmbreeScene* embree, uint32_t brute_force_max) {
   BVHLAB_CHECK_EQ(rays.size(), ours.size());
@@ -71,7 +82,17 @@ Agreement agree_with_reference(const Scene& scene, std::span<const Ray> rays, Qu
   }
   std::vector<Hit> ref(rays.size());
   embree->trace_parallel(rays, q, ref, exec);
-  return compare_hits(ours, ref, q, "embree");
+  Agreement a = compare_hits(ours, ref, q, "embree");
+  if (q == Query::ClosestHit) {
+    std::erase_if(a.disagreements, [&](const Disagreement& d) {
+      if (!is_tie(scene, rays[d.ray], d.ours, d.reference)) return false;
+      ++a.ties;
+      ++a.agreeing;
+      return true;
+    });
+    a.fraction = a.rays ? double(a.agreeing) / double(a.rays) : 1.0;
+  }
+  return a;
 }
 
 }  // namespace bvhlab

@@ -27,10 +27,10 @@ inline constexpr size_t kHugeMinBytes = 2 * kHugePage;
 void advise_huge_pages(const void* data, size_t bytes);
 
 // v.reserve(n), placing a fresh allocation on huge pages before anything touches it.
-template <class T>
-void reserve_huge(std::vector<T>& v, size_t n) {
+template <class T, class A>
+void reserve_huge(std::vector<T, A>& v, size_t n) {
   if (v.capacity() >= n) return;
-  std::vector<T>().swap(v);
+  std::vector<T, A>().swap(v);
   v.reserve(n);
   advise_huge_pages(v.data(), n * sizeof(T));
 }

@@ -74,7 +74,7 @@ inline void flatten_into(const SubtreeBuffer& b, Node* out, uint32_t slot, uint3
 // so every child index stays greater than its parent's. The positions are computed
 // from the buffer sizes before copying, so the copy runs in parallel and the result
 // is the same as a sequential depth-first concatenation.
-inline void flatten_subtrees(const SubtreeBuffer& root, std::vector<Node>& out) {
+inline void flatten_subtrees(const SubtreeBuffer& root, NodeArray& out) {
   BVHLAB_CHECK(!root.nodes.empty());
   out.clear();
   out.resize(subtree_node_count(root));
@@ -85,7 +85,7 @@ inline void flatten_subtrees(const SubtreeBuffer& root, std::vector<Node>& out) 
 // the SPEC layout (children after parents, so a reverse sweep sees children first).
 // Use it after writing leaf boxes from their references: the result satisfies
 // invariant 1 (parent contains children exactly in float) by construction.
-inline void refit_inner_bounds(std::vector<Node>& nodes) {
+inline void refit_inner_bounds(NodeArray& nodes) {
   for (size_t i = nodes.size(); i-- > 0;) {
     Node& n = nodes[i];
     if (n.is_leaf()) continue;
@@ -140,7 +140,7 @@ class TopDownBuild {
 
   TopDownBuild(const Splitter& s, TopDownOptions opt) : s_(s), opt_(opt) {}
 
-  void run(const Item& root, std::vector<Node>& out) {
+  void run(const Item& root, NodeArray& out) {
     SubtreeBuffer buf;
     buf.nodes.resize(1);
     run_task(buf, 0, root);
@@ -209,7 +209,7 @@ class TopDownBuild {
 };
 
 template <class Splitter>
-void build_top_down(const Splitter& s, const typename Splitter::Item& root, std::vector<Node>& out,
+void build_top_down(const Splitter& s, const typename Splitter::Item& root, NodeArray& out,
                     TopDownOptions opt = {}) {
   TopDownBuild<Splitter>(s, opt).run(root, out);
 }
