@@ -9,6 +9,14 @@
 // max_leaf_size, or when n <= min_leaf_size. When no axis has extent (all centroids
 // coincide) and n > max_leaf_size it splits at the object middle.
 //
+// Bins per node: `bins` (32 by default, as Embree) for big nodes, 8 + n/16 for small
+// ones: clearing and sweeping the bins is what a small node costs, and a few
+// primitives fill few bins. Nodes of at most 12 primitives take the exact split over
+// every boundary of their centroid order (the full sweep), which is cheaper than bins
+// at that size and never worse. Measured on cgal:refined_elephant@subdiv=2, 2 threads:
+// 16 bins everywhere gave SAH 33.32 (1.002x Embree MEDIUM's); 32 bins everywhere 33.02
+// at the same time; this rule 33.09 in ~20% less time.
+//
 // Implementation: primitives are 32-byte records (box + index), partitioned in place,
 // so every pass reads memory sequentially; the box work is 4-wide SSE. Top levels bin in
 // parallel over fixed chunks of primitives whose partial bins are merged in chunk order;
@@ -16,8 +24,8 @@
 // is a function of the primitive counts, never of the thread count, so threads=1,2,8
 // give the same tree bytes.
 //
-// When to choose it: the default. Near-sweep quality (within ~1-2% SAH with 16-32
-// bins) at a fraction of the cost; 8-32 bins is the useful range (Wald 2007), more
+// When to choose it: the default. Near-sweep quality (within ~1% SAH of sweep_sah)
+// at a fraction of the cost; 8-32 bins is the useful range (Wald 2007), more
 // bins build slower for little gain. Use sweep_sah for the last percent, lbvh when
 // build time dominates, embree_high when a scene has long thin triangles.
 #include <tbb/parallel_for.h>
@@ -42,6 +50,11 @@ namespace bvhlab {
 namespace {
 
 constexpr uint32_t kMaxBins = 256;
+constexpr uint32_t kSmallNodeBins = 8;  // bins_for(): 8 + n/16 below `bins`
+// Nodes of at most this many primitives are split exactly (split_exact). Measured on
+// cgal:refined_elephant@subdiv=2 (one thread, time per node): 1.5x faster than 16
+// bins for n < 8, even at 8..15, slower above (an insertion sort per axis).
+constexpr uint32_t kExactMax = 12;
 // Nodes at least this big bin in parallel, in chunks of kBinChunk primitives. Both are
 // fixed numbers so that the chunk boundaries, hence the merge order of the partial bins
 // (which decides the sign of a zero in a box), do not depend on the machine.
@@ -187,7 +200,7 @@ inline double area_of(const Box4& b) {
 }
 
 struct BinnedSahConfig {
-  uint32_t bins = 16;  // 8-32 is the useful range (Wald 2007); more bins, slower, barely better
+  uint32_t bins = 32;  // for big nodes; 8-32 is the useful range (Wald 2007), Embree uses 32
 };
 
 class BinnedSplitter {
@@ -209,15 +222,17 @@ class BinnedSplitter {
   bool split(const Item& node, Item& left, Item& right) const {
     const uint32_t n = node.end - node.begin;
     if (n <= 1 || n <= common_.min_leaf_size) return false;
+    if (n <= kExactMax) return split_exact(node, left, right);
     BVHLAB_CHECK(!node.in_spare || n >= kParallelBinMin);  // so no leaf is ever in the spare array
-    const BinMap map(node.cbounds, bins_);
+    const uint32_t nb = bins_for(n);
+    const BinMap map(node.cbounds, nb);
     if (!map.any_axis()) {
       if (n <= common_.max_leaf_size) return false;
       split_middle(node, left, right);
       return true;
     }
 
-    BinSet bins;  // ~28 KB of stack, not initialised: bin() clears the `bins_` it uses
+    BinSet bins;  // ~28 KB of stack, not initialised: bin() clears the `nb` it uses
     bin(node, map, bins);
 
     // Right-to-left areas and counts, then a left-to-right sweep over the boundaries.
@@ -236,7 +251,7 @@ class BinnedSplitter {
       const uint32_t* count = bins.count[a];
       Box4 box = Box4::empty();
       uint32_t cnt = 0;
-      for (uint32_t b = bins_ - 1; b >= 1; --b) {
+      for (uint32_t b = nb - 1; b >= 1; --b) {
         if (count[b] != 0) {
           box.extend(bins.box[a][b]);
           cnt += count[b];
@@ -246,7 +261,7 @@ class BinnedSplitter {
       }
       box = Box4::empty();
       cnt = 0;
-      for (uint32_t b = 1; b < bins_; ++b) {
+      for (uint32_t b = 1; b < nb; ++b) {
         if (count[b - 1] == 0) continue;
         box.extend(bins.box[a][b - 1]);
         cnt += count[b - 1];
@@ -268,7 +283,7 @@ class BinnedSplitter {
 
     Box4 lbox = Box4::empty(), rbox = Box4::empty();
     uint32_t nl = 0;
-    for (uint32_t b = 0; b < bins_; ++b) {
+    for (uint32_t b = 0; b < nb; ++b) {
       if (b < best_bin) {
         lbox.extend(bins.box[best_axis][b]);
         nl += bins.count[best_axis][b];
@@ -308,10 +323,15 @@ class BinnedSplitter {
  private:
   const PrimRef* data(const Item& node) const { return node.in_spare ? spare_ : prims_; }
 
+  // Fewer bins for fewer primitives (Embree does 4 + n/20): clearing and sweeping the
+  // bins is the cost of a small node, and a few primitives fill few bins anyway.
+  uint32_t bins_for(uint32_t n) const { return std::min(bins_, kSmallNodeBins + n / 16); }
+
   void bin(const Item& node, const BinMap& map, BinSet& out) const {
     const uint32_t n = node.end - node.begin;
     const PrimRef* src = data(node);
-    out.clear(bins_);
+    const uint32_t nb = map.last + 1;
+    out.clear(nb);
     if (n < kParallelBinMin) {
       out.add(src, node.begin, node.end, map);
       return;
@@ -321,11 +341,11 @@ class BinnedSplitter {
     tbb::parallel_for(tbb::blocked_range<uint32_t>(0, chunks, 1), [&](const tbb::blocked_range<uint32_t>& r) {
       for (uint32_t c = r.begin(); c != r.end(); ++c) {
         const uint32_t b = node.begin + c * kBinChunk;
-        partial[c].clear(bins_);
+        partial[c].clear(nb);
         partial[c].add(src, b, std::min(node.end, b + kBinChunk), map);
       }
     }, tbb::simple_partitioner());
-    for (uint32_t c = 0; c < chunks; ++c) out.merge(partial[c], bins_);
+    for (uint32_t c = 0; c < chunks; ++c) out.merge(partial[c], nb);
   }
 
   // In place, two-sided (Hoare); centroid boxes of both sides come out of the same pass.
@@ -437,6 +457,75 @@ class BinnedSplitter {
     }
   }
 
+  // Nodes of at most kExactMax primitives: the exact SAH split, at every boundary of the
+  // centroid order on every axis (the full sweep of sweep_sah, ties in centroid broken
+  // by input index). At this size it costs less than clearing and sweeping the bins,
+  // and it is never worse than any binned split.
+  bool split_exact(const Item& node, Item& left, Item& right) const {
+    const uint32_t n = node.end - node.begin;
+    PrimRef* p = prims_ + node.begin;  // small nodes always live in the main array
+    float c[3][kExactMax];
+    Box4 box[kExactMax];
+    for (uint32_t i = 0; i < n; ++i) {
+      float cc[4];
+      store4(cc, centroid4(p[i]));
+      for (int a = 0; a < 3; ++a) c[a][i] = cc[a];
+      box[i] = {load4(p[i].lo), load4(p[i].hi)};
+    }
+    uint8_t order[3][kExactMax];
+    for (int a = 0; a < 3; ++a) {
+      uint8_t* o = order[a];
+      for (uint32_t i = 0; i < n; ++i) {  // insertion sort by (centroid, id)
+        uint32_t j = i;
+        for (; j > 0 && (c[a][o[j - 1]] > c[a][i] || (c[a][o[j - 1]] == c[a][i] && p[o[j - 1]].id > p[i].id)); --j)
+          o[j] = o[j - 1];
+        o[j] = static_cast<uint8_t>(i);
+      }
+    }
+    const double area = node.bounds.area();
+    double best_cost = std::numeric_limits<double>::infinity();
+    int best_axis = 0;
+    uint32_t best_k = 0;
+    double right_area[kExactMax];
+    for (int a = 0; a < 3; ++a) {
+      const uint8_t* o = order[a];
+      Box4 b = Box4::empty();
+      for (uint32_t k = n - 1; k >= 1; --k) {
+        b.extend(box[o[k]]);
+        right_area[k] = area_of(b);
+      }
+      b = Box4::empty();
+      for (uint32_t k = 1; k < n; ++k) {
+        b.extend(box[o[k - 1]]);
+        const double cost = detail::sah_split_cost(common_, area, area_of(b), k, right_area[k], n - k);
+        if (cost < best_cost) {
+          best_cost = cost;
+          best_axis = a;
+          best_k = k;
+        }
+      }
+    }
+    if (detail::sah_make_leaf(common_, n, true, detail::sah_leaf_cost(common_, area, n), best_cost)) return false;
+    PrimRef tmp[kExactMax];
+    Box4 lb = Box4::empty(), rb = Box4::empty(), lc = Box4::empty(), rc = Box4::empty();
+    for (uint32_t k = 0; k < n; ++k) {
+      const uint32_t i = order[best_axis][k];
+      tmp[k] = p[i];
+      const F4 cc = centroid4(p[i]);
+      if (k < best_k) {
+        lb.extend(box[i]);
+        lc.extend(cc, cc);
+      } else {
+        rb.extend(box[i]);
+        rc.extend(cc, cc);
+      }
+    }
+    std::memcpy(p, tmp, n * sizeof(PrimRef));
+    left = {node.begin, node.begin + best_k, lb.aabb(), lc.aabb(), false};
+    right = {node.begin + best_k, node.end, rb.aabb(), rc.aabb(), false};
+    return true;
+  }
+
   void split_middle(const Item& node, Item& left, Item& right) const {
     const uint32_t mid = node.begin + (node.end - node.begin) / 2;
     left.begin = node.begin;
@@ -500,10 +589,10 @@ BVHLAB_REGISTER(RegistryEntry{
     "binned_sah",
     false,
     "binned SAH (Wald 2007), parallel over primitives at the top and over subtrees below; the default builder",
-    {{"bins", "16", "4..256", "bins per axis; 8-32 is the useful range"}},
+    {{"bins", "32", "4..256", "bins per axis of big nodes (small ones use 8 + n/16); 8-32 is the useful range"}},
     [](ParamReader& r) -> StageFn {
       BinnedSahConfig cfg;
-      cfg.bins = r.get_uint("bins", 16, 4, kMaxBins);
+      cfg.bins = r.get_uint("bins", 32, 4, kMaxBins);
       return [cfg](Tree& tree, const BuildContext& ctx) { build_binned_sah(tree, ctx, cfg); };
     },
 });

@@ -23,6 +23,7 @@
 #include <utility>
 #include <vector>
 
+#include "builders/detail/huge_pages.hpp"
 #include "core/error.hpp"
 #include "core/tree.hpp"
 
@@ -76,8 +77,10 @@ inline void flatten_into(const SubtreeBuffer& b, Node* out, uint32_t slot, uint3
 // is the same as a sequential depth-first concatenation.
 inline void flatten_subtrees(const SubtreeBuffer& root, NodeArray& out) {
   BVHLAB_CHECK(!root.nodes.empty());
+  const size_t n = subtree_node_count(root);
   out.clear();
-  out.resize(subtree_node_count(root));
+  reserve_huge(out, n);  // 4 KiB first-touch faults were most of the copy's time
+  out.resize(n);
   internal::flatten_into(root, out.data(), 0, 1);
 }
 
