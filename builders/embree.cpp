@@ -238,10 +238,12 @@ void split_primitive(const RTCBuildPrimitive* prim, unsigned int dim, float pos,
 // set_node_children as Embree finishes each node; under HIGH, where a leaf may hold
 // two pieces of one triangle, a parallel pass de-duplicates the leaves and sums them
 // again. Leaf boxes are the union of the references' boxes in sorted order (see
-// emit_subtree for how that is had cheaply) and inner boxes merge(left, right), so the bytes are those of the serial depth-first walk
-// (convert_serial below, kept as the tests' oracle) whatever the thread count. Tasks
-// are spawned by depth, not by size: no size is needed to place them.
-constexpr int kConvertSpawnDepth = 12;  // up to 4096 tasks per pass
+// emit_leaf for how that is had cheaply) and inner boxes merge(left, right), so the
+// bytes are those of the serial depth-first walk (convert_serial below, kept as the
+// tests' oracle) whatever the thread count. Tasks are spawned by subtree size where
+// the sizes are known, by depth in the pass that finds them.
+constexpr uint32_t kConvertGrain = 4096;  // nodes: smaller subtrees are written by one task
+constexpr int kConvertSpawnDepth = 8;     // the sizing pass: up to 256 tasks
 
 // A single child (not seen with a branching factor of 2, but allowed by the API) takes
 // its parent's place.
@@ -340,18 +342,17 @@ Aabb emit_serial(const ConvertTarget& t, const ENode* n, uint32_t slot, uint32_t
   return box;
 }
 
-Aabb emit_subtree(const ConvertTarget& t, const ENode* n, uint32_t slot, uint32_t desc_base, uint32_t ref_base,
-                  int depth) {
-  if (depth >= kConvertSpawnDepth) return emit_serial(t, n, slot, desc_base, ref_base);
+Aabb emit_subtree(const ConvertTarget& t, const ENode* n, uint32_t slot, uint32_t desc_base, uint32_t ref_base) {
   n = skip_single(n);
+  if (n->nodes <= kConvertGrain) return emit_serial(t, n, slot, desc_base, ref_base);
   if (n->is_leaf) return emit_leaf(t, static_cast<const ELeaf*>(n), slot, ref_base);
   const auto* inner = static_cast<const EInner*>(n);
   const ENode* left = skip_single(inner->child[0]);
   const uint32_t c = desc_base;
   Aabb lb, rb;
   tbb::parallel_invoke(
-      [&] { lb = emit_subtree(t, left, c, c + 2, ref_base, depth + 1); },
-      [&] { rb = emit_subtree(t, inner->child[1], c + 1, c + 2 + left->nodes - 1, ref_base + left->refs, depth + 1); });
+      [&] { lb = emit_subtree(t, left, c, c + 2, ref_base); },
+      [&] { rb = emit_subtree(t, inner->child[1], c + 1, c + 2 + left->nodes - 1, ref_base + left->refs); });
   const Aabb box = merge(lb, rb);
   t.tree.nodes[slot] = detail::make_inner(box, c);
   return box;
@@ -368,7 +369,7 @@ void convert(ENode* root, const BuildInput& in, Tree& tree, bool spatial, bool n
   detail::reserve_huge(tree.refs, r->refs);
   tree.nodes.resize(r->nodes);
   tree.refs.resize(r->refs);
-  emit_subtree(ConvertTarget{in, tree, !tree.spatial_splits, spatial, in.size() == in.triangle_count}, r, 0, 1, 0, 0);
+  emit_subtree(ConvertTarget{in, tree, !tree.spatial_splits, spatial, in.size() == in.triangle_count}, r, 0, 1, 0);
 }
 
 // The serial walk the parallel conversion must reproduce byte for byte (tests only):

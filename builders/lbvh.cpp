@@ -121,30 +121,42 @@ class LbvhBuilder {
     uint32_t split = 0;  // gap id when the range has more than one primitive
   };
 
+  // Sorts by Morton code into codes_ and order_, and gathers the boxes into that order
+  // (leaf_box_) in the same pass: the recursion and the emission then read them in
+  // order instead of taking a cache miss per leaf each (half of their time on the
+  // 1.4M mesh, measured).
   void sort_by_morton() {
     const uint32_t n = in_.size();
     const detail::MortonGrid grid =
         grid_ ? *grid_ : detail::MortonGrid(detail::centroid_bounds(in_.centroids), cfg_.bits);
     Buffer<uint64_t> codes = uninitialized<uint64_t>(n);
-    detail::morton_codes(in_.centroids, grid, codes.get());
     order_ = uninitialized<uint32_t>(n);
+    leaf_box_ = uninitialized<PodBox>(n);
+    auto gather = [&](uint32_t k) { leaf_box_[k] = PodBox::of(in_.bounds[order_[k]]); };
     if (cfg_.bits == detail::MortonBits::k30) {
       // Code and index fit one word: sort 8-byte keys only, on the code bits.
       tbb::parallel_for(tbb::blocked_range<uint32_t>(0, n, 1 << 14), [&](const tbb::blocked_range<uint32_t>& r) {
-        for (uint32_t i = r.begin(); i != r.end(); ++i) codes[i] = (codes[i] << 32) | i;
+        for (uint32_t i = r.begin(); i != r.end(); ++i) codes[i] = (grid.code(in_.centroids[i]) << 32) | i;
       });
-      detail::radix_sort(codes.get(), n, 32, 62);
+      Buffer<uint64_t> scratch = uninitialized<uint64_t>(n);
+      const uint64_t* sorted = detail::radix_sort(codes.get(), scratch.get(), n, 32, 62);
       tbb::parallel_for(tbb::blocked_range<uint32_t>(0, n, 1 << 14), [&](const tbb::blocked_range<uint32_t>& r) {
         for (uint32_t k = r.begin(); k != r.end(); ++k) {
-          order_[k] = uint32_t(codes[k]);
-          codes[k] >>= 32;
+          const uint64_t c = sorted[k];
+          order_[k] = uint32_t(c);
+          codes[k] = c >> 32;
+          gather(k);
         }
       });
     } else {
+      detail::morton_codes(in_.centroids, grid, codes.get());
       tbb::parallel_for(tbb::blocked_range<uint32_t>(0, n, 1 << 14), [&](const tbb::blocked_range<uint32_t>& r) {
         for (uint32_t i = r.begin(); i != r.end(); ++i) order_[i] = i;
       });
       detail::radix_sort(codes.get(), order_.get(), n, 0, 63);
+      tbb::parallel_for(tbb::blocked_range<uint32_t>(0, n, 1 << 14), [&](const tbb::blocked_range<uint32_t>& r) {
+        for (uint32_t k = r.begin(); k != r.end(); ++k) gather(k);
+      });
     }
     codes_ = std::move(codes);
   }
@@ -164,7 +176,7 @@ class LbvhBuilder {
   Sub build_range(uint32_t a, uint32_t b) {
     Sub s;
     if (a == b) {
-      s.box = in_.bounds[order_[a]];
+      s.box = leaf_box_[a].aabb();
       s.cost = double(common_.ci) * s.box.area();
       return s;
     }
@@ -204,7 +216,7 @@ class LbvhBuilder {
   void emit(NodeArray& out, uint32_t a, uint32_t b, uint32_t g, uint32_t pos, uint32_t region) const {
     Node& node = out[pos];
     if (a == b || inner_nodes_[g] == 1) {
-      node.bounds = a == b ? in_.bounds[order_[a]] : inner_box_[g].aabb();
+      node.bounds = a == b ? leaf_box_[a].aabb() : inner_box_[g].aabb();
       node.first = a;
       node.count = b - a + 1;
       return;
@@ -229,6 +241,7 @@ class LbvhBuilder {
   const detail::MortonGrid* grid_;
   Buffer<uint64_t> codes_;  // sorted Morton codes
   Buffer<uint32_t> order_;  // order_[k]: input index of the k-th sorted primitive
+  Buffer<PodBox> leaf_box_;  // leaf_box_[k]: box of the k-th sorted primitive
   // Per inner node, indexed by its split gap (every gap splits exactly one node).
   Buffer<PodBox> inner_box_;
   Buffer<uint32_t> inner_nodes_;

@@ -118,6 +118,8 @@ int cli_main(int argc, char** argv) {
   build->add_option("--tree", bo.tree_out, "write the tree file here");
   build->add_option("--json", bo.json_out, "write the result JSON here ('-' = stdout)");
   build->add_option("--refit-to", bo.refit_to, "scene the refit pass moves the tree to");
+  build->add_flag("--embree-native", bo.embree_native,
+                  "also time Embree's own scene build (rtcCommitScene, MEDIUM and HIGH), as many runs: embree_native");
   build->add_flag("--quiet", bo.quiet, "no table on stdout");
 
   EvalCliOptions eo;

@@ -29,15 +29,53 @@ Json time_stats(std::vector<double> ms) {
 
 void print_line(const Json& j, std::ostream& os) {
   const Json& t = j["build"]["time_ms"];
+  auto ms3 = [&](const Json& m) {
+    std::ostringstream s;
+    s << std::fixed << std::setprecision(2) << m["median"].get<double>() << " ms (min " << m["min"].get<double>() << ", max "
+      << m["max"].get<double>() << ")";
+    return s.str();
+  };
   os << std::fixed << std::setprecision(2) << j["scene"]["name"].get<std::string>() << "  " << j["pipeline"].get<std::string>()
      << "  triangles " << j["scene"]["triangles"].get<size_t>() - j["scene"]["excluded"].get<size_t>() << "  build "
-     << t["median"].get<double>() << " ms (min " << t["min"].get<double>() << ", max " << t["max"].get<double>() << ", "
-     << j["build"]["runs"].get<size_t>() << " runs, " << j["build"]["threads"].get<unsigned>() << " threads)  SAH "
-     << std::setprecision(3) << j["sah"]["cost"].get<double>() << "  nodes " << j["tree"]["nodes"].get<size_t>() << "  "
-     << (j["valid"].get<bool>() ? "valid" : "INVALID") << "\n";
+     << ms3(t) << ", " << j["build"]["runs"].get<size_t>() << " runs, " << j["build"]["threads"].get<unsigned>()
+     << " threads  SAH " << std::setprecision(3) << j["sah"]["cost"].get<double>() << "  nodes "
+     << j["tree"]["nodes"].get<size_t>() << "  " << (j["valid"].get<bool>() ? "valid" : "INVALID") << "\n";
+  if (j["build"].contains("embree_call_ms"))
+    os << "  of which Embree's rtcBuildBVH call " << ms3(j["build"]["embree_call_ms"])
+       << " (what Embree costs; the rest is bvhlab's conversion to its tree format)\n";
+  if (j.contains("embree_native")) {
+    const Json& e = j["embree_native"];
+    std::vector<const Json*> all{&e};
+    if (e.contains("other"))
+      for (const Json& o : e["other"]) all.push_back(&o);
+    for (const Json* q : all)
+      if (q->contains("build_time_ms"))
+        os << "  Embree native scene build (rtcCommitScene, " << (*q)["quality"].get<std::string>() << ") "
+           << ms3((*q)["build_time_ms"]) << "\n";
+  }
 }
 
 Json timing_json(const Timing& t) { return Json{{"median", t.median_ms}, {"min", t.min_ms}, {"max", t.max_ms}}; }
+
+Json embree_native_json(const EmbreeNativeEval& e, unsigned threads) {
+  Json j{{"quality", e.quality}, {"threads", threads}};
+  if (e.build.median_ms > 0.0) {
+    j["build_ms"] = e.build_ms;
+    j["build_time_ms"] = timing_json(e.build);
+  }
+  if (!e.rays.empty()) {
+    Json er = Json::object();
+    for (const EmbreeSetEval& s : e.rays)
+      er[s.name] = {{"count", s.count},
+                    {"hits", s.hits},
+                    {"mrays_per_s", s.mrays_per_s},
+                    {"mrays_per_s_all_threads", s.mrays_per_s_all_threads},
+                    {"time_ms_single", timing_json(s.time_single)},
+                    {"time_ms_all_threads", timing_json(s.time_all_threads)}};
+    j["rays"] = std::move(er);
+  }
+  return j;
+}
 
 Json hit_json(const Hit& h) {
   if (!h.hit()) return nullptr;
@@ -60,6 +98,7 @@ void add_evaluation(Json& j, const Scene& scene, const Tree& tree, const EvalSpe
   eo.rays.width = eo.rays.height = spec.width;
   eo.threads = threads;
   eo.embree_native = spec.embree_native;
+  if (j.contains("embree_native")) eo.embree_build_runs = 0;  // measure() timed them
   const EvalResult r = evaluate(scene, tree, spec.rays, eo);
 
   Json rays = Json::object();
@@ -116,22 +155,16 @@ void add_evaluation(Json& j, const Scene& scene, const Tree& tree, const EvalSpe
   j["rays"] = std::move(rays);
   if (!r.embree_native.empty()) {
     // SPEC: embree_native {build_ms, quality, rays.<set>}; the first is MEDIUM, further
-    // qualities follow under "other".
-    Json all = Json::array();
-    for (const EmbreeNativeEval& e : r.embree_native) {
-      Json er = Json::object();
-      for (const EmbreeSetEval& s : e.rays)
-        er[s.name] = {{"count", s.count},
-                      {"hits", s.hits},
-                      {"mrays_per_s", s.mrays_per_s},
-                      {"mrays_per_s_all_threads", s.mrays_per_s_all_threads},
-                      {"time_ms_single", timing_json(s.time_single)},
-                      {"time_ms_all_threads", timing_json(s.time_all_threads)}};
-      all.push_back({{"build_ms", e.build_ms}, {"build_time_ms", timing_json(e.build)}, {"quality", e.quality},
-                     {"threads", r.threads}, {"rays", er}});
+    // qualities follow under "other". Where measure() timed the native builds already,
+    // only the rays are added.
+    if (j.contains("embree_native")) {
+      j["embree_native"]["rays"] = embree_native_json(r.embree_native[0], r.threads)["rays"];
+    } else {
+      j["embree_native"] = embree_native_json(r.embree_native[0], r.threads);
+      Json other = Json::array();
+      for (size_t k = 1; k < r.embree_native.size(); ++k) other.push_back(embree_native_json(r.embree_native[k], r.threads));
+      if (!other.empty()) j["embree_native"]["other"] = std::move(other);
     }
-    j["embree_native"] = all[0];
-    if (all.size() > 1) j["embree_native"]["other"] = Json(all.begin() + 1, all.end());
   }
   if (!spec.debug_out.empty()) write_json(spec.debug_out, Json{{"scene", scene.name}, {"disagreements", debug}});
   if (disagreeing_exact) j["valid_hits"] = false;
@@ -155,6 +188,16 @@ void add_tree_metrics(Json& j, const Scene&, const Tree& tree, float ct, float c
   const SahResult sah = sah_cost(tree, ct, ci);
   j["tree"] = tree_json(tree);
   j["sah"] = {{"cost", sah.cost}, {"ct", sah.ct}, {"ci", sah.ci}, {"normalization", "root_area"}};
+}
+
+Json embree_native_builds(const Scene& scene, unsigned threads, unsigned runs) {
+  Executor exec(threads);
+  Json j = embree_native_json(embree_native_build(scene, EmbreeQuality::Medium, exec, runs), exec.threads());
+  j["build_runs"] = std::max(1u, runs);
+  Json high = embree_native_json(embree_native_build(scene, EmbreeQuality::High, exec, runs), exec.threads());
+  high["build_runs"] = std::max(1u, runs);
+  j["other"] = Json::array({std::move(high)});
+  return j;
 }
 
 Measured measure(const MeasureSpec& spec, const Scene& scene, const Scene* refit_to) {
@@ -233,6 +276,10 @@ Measured measure(const MeasureSpec& spec, const Scene& scene, const Scene* refit
   }
   j["build"]["stages"] = stages;
   add_tree_metrics(j, final_scene, m.tree, pipeline.common().ct, pipeline.common().ci);
+  // Embree's production BVH (rtcCommitScene, the tree Embree itself traces) built on the
+  // same scene as many times, so its cost is on the same page as the builders'.
+  if (spec.eval.embree_native)
+    j["embree_native"] = spec.native_builds ? *spec.native_builds : embree_native_builds(final_scene, exec.threads(), spec.runs);
   j["valid"] = m.violations.empty();
   if (!m.violations.empty()) {
     j["violations"] = m.violations;
@@ -252,6 +299,7 @@ int cmd_build(const BuildOptions& o) {
   spec.pipeline = o.pipeline;
   spec.threads = o.threads;
   spec.runs = o.runs;
+  spec.eval.embree_native = o.embree_native;
   const Measured m = measure(spec, scene, o.refit_to.empty() ? nullptr : &target);
 
   if (!o.tree_out.empty()) write_file_atomic(o.tree_out, m.tree_bytes);

@@ -33,7 +33,10 @@ struct MeasureSpec {
   std::string pipeline;
   unsigned threads = 0;
   unsigned runs = 1;
-  EvalSpec eval;
+  EvalSpec eval;  // eval.embree_native also times Embree's native builds (embree_native_builds)
+  // Native builds measured already for this scene, thread count and runs (the runner
+  // measures them once per scene); null: measure() times them when asked.
+  const Json* native_builds = nullptr;
 };
 
 struct Measured {
@@ -49,6 +52,10 @@ struct Measured {
 // result (valid: false, violations) for the caller to act on.
 Measured measure(const MeasureSpec& spec, const Scene& scene, const Scene* refit_to = nullptr);
 
+// Embree's own scene builds (rtcCommitScene) at MEDIUM, with HIGH under "other": each a
+// warm-up build and `runs` timed ones on `threads` threads (the embree_native block).
+Json embree_native_builds(const Scene& scene, unsigned threads, unsigned runs);
+
 // Adds sah/tree/epo/rays/embree_native for an existing tree to `j`.
 void add_tree_metrics(Json& j, const Scene& scene, const Tree& tree, float ct, float ci);
 void add_evaluation(Json& j, const Scene& scene, const Tree& tree, const EvalSpec& spec, unsigned threads, float ct,
@@ -62,6 +69,7 @@ struct BuildOptions {
   std::string tree_out;
   std::string json_out;
   std::string refit_to;
+  bool embree_native = false;  // also time Embree's native builds (MEDIUM and HIGH)
   bool quiet = false;
 };
 

@@ -14,6 +14,15 @@ namespace bvhlab {
 
 namespace {
 
+Timing timing_of(std::vector<double> ms) {
+  std::sort(ms.begin(), ms.end());
+  Timing t;
+  t.min_ms = ms.front();
+  t.max_ms = ms.back();
+  t.median_ms = ms.size() % 2 ? ms[ms.size() / 2] : 0.5 * (ms[ms.size() / 2 - 1] + ms[ms.size() / 2]);
+  return t;
+}
+
 template <class F>
 Timing time_runs(uint32_t repeats, F&& run) {
   run();  // warm-up: page faults, caches, TBB workers
@@ -23,12 +32,7 @@ Timing time_runs(uint32_t repeats, F&& run) {
     run();
     ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
   }
-  std::sort(ms.begin(), ms.end());
-  Timing t;
-  t.min_ms = ms.front();
-  t.max_ms = ms.back();
-  t.median_ms = ms.size() % 2 ? ms[ms.size() / 2] : 0.5 * (ms[ms.size() / 2 - 1] + ms[ms.size() / 2]);
-  return t;
+  return timing_of(std::move(ms));
 }
 
 double mrays(uint64_t count, double ms) { return ms > 0.0 ? double(count) / (ms * 1e3) : 0.0; }
@@ -57,14 +61,13 @@ EmbreeNativeEval embree_eval(const EmbreeScene& es, const std::vector<RaySet>& s
   e.quality = to_string(es.quality());
   // `es` was the first build (cold: Embree's thread pool and allocator warm up in it);
   // time fresh builds of the same quality.
-  std::vector<double> ms;
-  for (uint32_t r = 0; r < std::max(1u, opt.embree_build_runs); ++r)
-    ms.push_back(exec.run([&] { return EmbreeScene(scene, es.quality()).build_ms(); }));
-  std::sort(ms.begin(), ms.end());
-  e.build.min_ms = ms.front();
-  e.build.max_ms = ms.back();
-  e.build.median_ms = ms.size() % 2 ? ms[ms.size() / 2] : 0.5 * (ms[ms.size() / 2 - 1] + ms[ms.size() / 2]);
-  e.build_ms = e.build.median_ms;
+  if (opt.embree_build_runs > 0) {
+    std::vector<double> ms;
+    for (uint32_t r = 0; r < opt.embree_build_runs; ++r)
+      ms.push_back(exec.run([&] { return EmbreeScene(scene, es.quality()).build_ms(); }));
+    e.build = timing_of(std::move(ms));
+    e.build_ms = e.build.median_ms;
+  }
   for (const RaySet& s : sets) {
     EmbreeSetEval r;
     r.name = s.name;
@@ -81,6 +84,18 @@ EmbreeNativeEval embree_eval(const EmbreeScene& es, const std::vector<RaySet>& s
 }
 
 }  // namespace
+
+EmbreeNativeEval embree_native_build(const Scene& scene, EmbreeQuality quality, Executor& exec, uint32_t runs) {
+  EmbreeNativeEval e;
+  e.quality = to_string(quality);
+  exec.run([&] { EmbreeScene warm(scene, quality); });  // Embree's thread pool and allocator
+  std::vector<double> ms;
+  for (uint32_t r = 0; r < std::max(1u, runs); ++r)
+    ms.push_back(exec.run([&] { return EmbreeScene(scene, quality).build_ms(); }));
+  e.build = timing_of(std::move(ms));
+  e.build_ms = e.build.median_ms;
+  return e;
+}
 
 EvalResult evaluate(const Scene& scene, const Tree& tree, const std::vector<std::string>& ray_sets,
                     const EvalOptions& opt) {

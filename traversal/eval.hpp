@@ -25,6 +25,8 @@
 #include <string>
 #include <vector>
 
+#include "core/embree_limits.hpp"
+#include "core/executor.hpp"
 #include "core/scene.hpp"
 #include "core/tree.hpp"
 #include "traversal/reference.hpp"
@@ -38,7 +40,7 @@ struct EvalOptions {
   bool embree_native = true;     // time Embree's own BVH on the same rays
   bool embree_high = false;      // ... at HIGH quality too (spatial splits), besides MEDIUM
   uint32_t timing_repeats = 5;   // >= 1
-  uint32_t embree_build_runs = 3;  // >= 1
+  uint32_t embree_build_runs = 3;  // 0: no build timing (the caller timed the builds)
   uint32_t brute_force_max = kBruteForceMaxTriangles;
 };
 
@@ -96,6 +98,10 @@ struct EvalResult {
   // build for their primary hits.
   std::vector<RaySet> sets;
 };
+
+// Embree's own BVH build (rtcCommitScene at `quality`) on `scene`: one warm-up build,
+// then `runs` timed ones (>= 1), in `exec`'s arena. Fills quality and the build times.
+EmbreeNativeEval embree_native_build(const Scene& scene, EmbreeQuality quality, Executor& exec, uint32_t runs);
 
 // Throws InputError on an unknown ray-set name (listing the valid ones) or a repeated
 // one, InternalError on a tree that does not fit the scene.

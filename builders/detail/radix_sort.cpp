@@ -19,11 +19,13 @@ constexpr uint32_t kMaxDigitBits = 11;
 constexpr size_t kMinChunk = size_t(1) << 15;
 constexpr size_t kMaxChunks = 64;
 
+// Returns the array that holds the sorted keys (and values): `keys` or the scratch.
 template <bool kWithValues>
-void radix_sort_impl(uint64_t* keys, uint32_t* values, size_t n, uint32_t lo_bit, uint32_t hi_bit) {
+const uint64_t* radix_sort_impl(uint64_t* keys, uint32_t* values, uint64_t* key_scratch, size_t n, uint32_t lo_bit,
+                                uint32_t hi_bit, bool copy_back) {
   BVHLAB_CHECK_LE(hi_bit, 64u);
   BVHLAB_CHECK_LE(lo_bit, hi_bit);
-  if (n < 2 || lo_bit == hi_bit) return;
+  if (n < 2 || lo_bit == hi_bit) return keys;
 
   const uint32_t bits = hi_bit - lo_bit;
   const uint32_t passes = (bits + kMaxDigitBits - 1) / kMaxDigitBits;
@@ -32,12 +34,16 @@ void radix_sort_impl(uint64_t* keys, uint32_t* values, size_t n, uint32_t lo_bit
 
   // Uninitialized and on huge pages: the scatter writes every slot, and a zero-fill
   // with 4 KiB page faults would cost more than a pass.
-  const auto key_tmp = huge_buffer<uint64_t>(n);
+  HugeBuffer<uint64_t> key_tmp;
+  if (!key_scratch) {
+    key_tmp = huge_buffer<uint64_t>(n);
+    key_scratch = key_tmp.get();
+  }
   const auto val_tmp = huge_buffer<uint32_t>(kWithValues ? n : 0);
   std::vector<size_t> offsets;
 
   uint64_t* src_k = keys;
-  uint64_t* dst_k = key_tmp.get();
+  uint64_t* dst_k = key_scratch;
   uint32_t* src_v = values;
   uint32_t* dst_v = val_tmp.get();
 
@@ -85,22 +91,28 @@ void radix_sort_impl(uint64_t* keys, uint32_t* values, size_t n, uint32_t lo_bit
     }
     shift += digit_bits;
   }
-  if (src_k != keys) {  // an odd number of passes ran: copy back
+  if (src_k != keys && copy_back) {  // an odd number of passes ran: copy back
     tbb::parallel_for(tbb::blocked_range<size_t>(0, n, size_t(1) << 16), [&](const tbb::blocked_range<size_t>& r) {
       std::copy(src_k + r.begin(), src_k + r.end(), keys + r.begin());
       if constexpr (kWithValues) std::copy(src_v + r.begin(), src_v + r.end(), values + r.begin());
     });
+    return keys;
   }
+  return src_k;
 }
 
 }  // namespace
 
 void radix_sort(uint64_t* keys, size_t n, uint32_t lo_bit, uint32_t hi_bit) {
-  radix_sort_impl<false>(keys, nullptr, n, lo_bit, hi_bit);
+  radix_sort_impl<false>(keys, nullptr, nullptr, n, lo_bit, hi_bit, true);
+}
+
+const uint64_t* radix_sort(uint64_t* keys, uint64_t* scratch, size_t n, uint32_t lo_bit, uint32_t hi_bit) {
+  return radix_sort_impl<false>(keys, nullptr, scratch, n, lo_bit, hi_bit, false);
 }
 
 void radix_sort(uint64_t* keys, uint32_t* values, size_t n, uint32_t lo_bit, uint32_t hi_bit) {
-  radix_sort_impl<true>(keys, values, n, lo_bit, hi_bit);
+  radix_sort_impl<true>(keys, values, nullptr, n, lo_bit, hi_bit, true);
 }
 
 }  // namespace bvhlab::detail

@@ -17,6 +17,10 @@ namespace bvhlab::detail {
 // Sorts keys[0..n) by bits [lo_bit, hi_bit) only (other bits are carried, not compared).
 void radix_sort(uint64_t* keys, size_t n, uint32_t lo_bit, uint32_t hi_bit);
 
+// The same with the caller's scratch array of n keys: returns whichever of keys and
+// scratch holds the result, which saves the copy back after an odd number of passes.
+const uint64_t* radix_sort(uint64_t* keys, uint64_t* scratch, size_t n, uint32_t lo_bit, uint32_t hi_bit);
+
 // Sorts keys[0..n) by bits [lo_bit, hi_bit) and applies the same permutation to values[0..n).
 void radix_sort(uint64_t* keys, uint32_t* values, size_t n, uint32_t lo_bit, uint32_t hi_bit);
 
