@@ -139,7 +139,8 @@ std::vector<PipelineCost> measure_costs(const Scene& scene, const AdviseOptions&
                    {"scene", hash_hex(hash)},          {"triangles", scene.triangle_count()},
                    {"pipeline", parsed[i].text()},     {"ray_set", o.ray_set},
                    {"width", o.sample_width},          {"threads", exec.threads()},
-                   {"build_runs", o.build_runs},       {"trace_repeats", o.min_trace_repeats}};
+                   {"build_runs", o.build_runs},       {"trace_repeats", o.min_trace_repeats},
+                   {"embree_build_ms", "rtcBuildBVH call"}};  // what build_ms means for embree_*
     const auto file = cache_file(key);
     if (o.cache)
       if (auto c = read_cached(file, key)) {
@@ -153,10 +154,16 @@ std::vector<PipelineCost> measure_costs(const Scene& scene, const AdviseOptions&
     c.pipeline = parsed[i].text();
     std::vector<double> ms;
     Tree tree;
+    // An embree_* builder is charged with its rtcBuildBVH call alone: a user who picks
+    // Embree traces Embree's own nodes, and bvhlab's conversion is not Embree's cost.
     auto build_once = [&] {
+      std::vector<StageTime> st;
       const auto t0 = std::chrono::steady_clock::now();
-      tree = parsed[i].run(scene, input, exec);
-      return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+      tree = parsed[i].run(scene, input, exec, nullptr, &st);
+      double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+      for (const auto& [part, part_ms] : st.at(0).parts)
+        if (part == kEmbreeCallPart) ms -= st[0].ms - part_ms;
+      return ms;
     };
     const double warm = build_once();  // page faults, TBB workers, Embree's allocator
     const uint32_t runs = warm > kSlowBuildMs ? 1 : std::max(1u, o.build_runs);
@@ -275,6 +282,7 @@ Json advice_json(const Scene& scene, const AdviseOptions& o, const Advice& a, co
               {"ray_set", o.ray_set},
               {"sample", {{"width", o.sample_width}, {"rays", a.ranking.empty() ? 0 : a.ranking[0].cost.sample_rays}}},
               {"model", "total_ms = build_ms + rays * ns_per_ray * 1e-6"},
+              {"build_ms_note", "embree_* builders: the rtcBuildBVH call alone (the conversion to bvhlab's tree is not Embree's cost)"},
               {"build_threads", probe.threads()},
               {"trace_threads", 1},
               {"skipped", skipped}};
@@ -308,6 +316,11 @@ int cmd_advise(const AdviseCliOptions& cli) {
               << std::setprecision(1) << std::setw(12) << r.cost.build_ms << std::setw(10) << r.cost.ns_per_ray
               << std::setw(14) << r.total_ms << (r.cost.cached ? "  (cached)" : "") << "\n";
   }
+  for (const RankedPipeline& r : a.ranking)
+    if (r.cost.pipeline.rfind("embree_", 0) == 0) {
+      std::cout << "(embree_*: build ms is the rtcBuildBVH call alone; bvhlab's conversion of its tree is not counted)\n";
+      break;
+    }
   if (a.crossovers.empty() && !a.ranking.empty())
     std::cout << a.ranking[0].cost.pipeline << " wins at every ray count\n";
   for (const Crossover& c : a.crossovers)

@@ -21,6 +21,7 @@
 #include "experiments/report.hpp"
 #include "experiments/runner.hpp"
 #include "experiments/stress.hpp"
+#include "experiments/summary.hpp"
 
 namespace bvhlab {
 namespace {
@@ -147,6 +148,7 @@ int cli_main(int argc, char** argv) {
   run->add_option("EXPERIMENT", exp_path, "experiment file (.json), see docs/experiments.md")->required();
   run->add_option("--out", ro.out_dir, "output directory")->required();
   run->add_option("--shard", shard_text, "run only slice I of N (1-based), for batch schedulers");
+  run->add_option("--scene", ro.scenes, "run on this scene instead of the experiment's scenes (repeat for several)");
   run->add_flag("--quiet", ro.quiet, "no progress line, no table");
 
   std::vector<std::string> merge_dirs;
@@ -162,7 +164,9 @@ int cli_main(int argc, char** argv) {
 
   std::string summary_in;
   auto* summary = app.add_subcommand("summary", "the plain-text table of a results.json");
-  summary->add_option("RESULTS", summary_in, "DIR/results.json")->required();
+  summary->add_option("RESULTS", summary_in, "DIR/results.json, or one result of build/eval --json")->required();
+  bool summary_markdown = false;
+  summary->add_flag("--markdown", summary_markdown, "a Markdown table (one Mrays/s column per ray set)");
 
   StressOptions so;
   auto* stress = app.add_subcommand("stress", "every builder and pass on the robustness corpus, each in a child process");
@@ -209,7 +213,7 @@ int cli_main(int argc, char** argv) {
     }
     if (app.got_subcommand("merge")) return cmd_merge(merge_dirs, merge_out);
     if (app.got_subcommand("plot")) return cmd_plot(plot_in, plot_out);
-    if (app.got_subcommand("summary")) return cmd_summary(summary_in);
+    if (app.got_subcommand("summary")) return cmd_summary(summary_in, summary_markdown);
     if (app.got_subcommand("stress")) return cmd_stress(so);
     if (app.got_subcommand("advise")) return cmd_advise(ao);
   } catch (const InputError& e) {

@@ -45,6 +45,17 @@ def is_embree(p):
     return p.startswith("embree")
 
 
+def cost_ms(r):
+    """What a builder costs: an embree_* stage's rtcBuildBVH call alone (a user of
+    Embree traces Embree's own nodes; the conversion to bvhlab's format is ours), else
+    the whole build."""
+    b = r["build"]
+    return (b.get("embree_call_ms") or b["time_ms"])["median"]
+
+
+TIME_LABEL = "build time, median (ms; embree_*: the rtcBuildBVH call alone)"
+
+
 def is_animation(r):
     """Frames of an animation experiment: charted by chart_refit, not per frame."""
     name = r["scene"]["name"]
@@ -112,7 +123,7 @@ def chart_speed_quality(results, out, machine, written):
         for ax, (ylabel, fy) in zip(axes[0], panels):
             pts = []
             for r in rs:
-                x, y = r["build"]["time_ms"]["median"], fy(r)
+                x, y = cost_ms(r), fy(r)
                 if y is None or x <= 0:
                     continue
                 pts.append((x, y))
@@ -123,8 +134,14 @@ def chart_speed_quality(results, out, machine, written):
             if pts:
                 f = pareto(pts)
                 ax.plot([p[0] for p in f], [p[1] for p in f], "--", color="gray", lw=1, label="Pareto front", zorder=2)
+            # Embree's production BVH (rtcCommitScene), when the results timed it.
+            native = next((r["embree_native"] for r in rs if "build_time_ms" in r.get("embree_native", {})), None)
+            if native:
+                for q, ls in [(native, ":")] + [(o, "-.") for o in native.get("other", []) if "build_time_ms" in o]:
+                    ax.axvline(q["build_time_ms"]["median"], color="tab:red", ls=ls, lw=1,
+                               label=f"Embree native build ({q['quality']})")
             ax.set_xscale("log")
-            ax.set_xlabel("build time, median (ms, log scale)")
+            ax.set_xlabel(TIME_LABEL.replace("median (ms;", "median (ms, log scale;"))
             ax.set_ylabel(ylabel)
             ax.grid(True, which="both", alpha=0.3)
             ax.scatter([], [], marker="s", color="tab:red", label="Embree rtcBuildBVH")
@@ -150,19 +167,19 @@ def chart_scaling(results, out, machine, written):
     for p, rs in sorted(by_builder.items()):
         style = dict(marker="s" if is_embree(p) else "o", ls="-", lw=1, ms=4)
         max_t = max(r["build"]["threads"] for r in rs)
-        pts = sorted((r["scene"]["triangles"], r["build"]["time_ms"]["median"]) for r in rs
+        pts = sorted((r["scene"]["triangles"], cost_ms(r)) for r in rs
                      if r["build"]["threads"] == max_t and r["scene"]["triangles"] > 0)
         if len(pts) >= 2:
             axes[0].plot([a for a, _ in pts], [b for _, b in pts], label=p, **style)
             axes[1].plot([a for a, _ in pts], [a / b / 1e3 for a, b in pts], label=p, **style)
         big = max(r["scene"]["triangles"] for r in rs)
-        tp = sorted((r["build"]["threads"], r["build"]["time_ms"]["median"]) for r in rs if r["scene"]["triangles"] == big)
+        tp = sorted((r["build"]["threads"], cost_ms(r)) for r in rs if r["scene"]["triangles"] == big)
         if len(tp) >= 2:
             axes[2].plot([a for a, _ in tp], [b for _, b in tp], label=p, **style)
-    axes[0].set(xscale="log", yscale="log", xlabel="triangles", ylabel="build time, median (ms)",
+    axes[0].set(xscale="log", yscale="log", xlabel="triangles", ylabel=TIME_LABEL,
                 title="build time vs scene size (most threads)")
     axes[1].set(xscale="log", yscale="log", xlabel="triangles", ylabel="Mtris/s", title="build throughput")
-    axes[2].set(xlabel="threads", ylabel="build time, median (ms)", title="build time vs threads (largest scene)")
+    axes[2].set(xlabel="threads", ylabel=TIME_LABEL, title="build time vs threads (largest scene)")
     for ax in axes:
         ax.grid(True, which="both", alpha=0.3)
         if ax.get_legend_handles_labels()[0]:
@@ -287,7 +304,7 @@ def chart_lod(results, out, machine, written):
         by_full.setdefault(r["scene"]["lod"]["full"], []).append(r)
     for full, rs in sorted(by_full.items()):
         set_name, _ = first_rays(rs[0])
-        cols = [("build time, median (ms)", lambda r: r["build"]["time_ms"]["median"])]
+        cols = [(TIME_LABEL, cost_ms)]
         if set_name:
             cols.append((f"trace time per {set_name} ray (ns, 1 thread)",
                          lambda r: 1e3 / first_rays(r)[1]["mrays_per_s"] if first_rays(r)[1] and

@@ -3,9 +3,11 @@
 #include <sys/resource.h>
 
 #include <fstream>
+#include <sstream>
 #include <iostream>
 
 #include "core/build_info.hpp"
+#include "core/error.hpp"
 #include "core/tree_io.hpp"
 #include "metrics/tree_stats.hpp"
 
@@ -54,6 +56,18 @@ Json scene_json(const Scene& scene) {
               {"excluded", scene.excluded.size()},
               {"hash", hash_hex(scene_hash(scene))},
               {"bounds", bounds}};
+}
+
+Json read_json_file(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw InputError(path + ": cannot open");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  try {
+    return Json::parse(ss.str());
+  } catch (const Json::parse_error& e) {
+    throw InputError(path + ": not valid JSON (" + std::string(e.what()) + ")");
+  }
 }
 
 void write_json(const std::string& path, const Json& j) {

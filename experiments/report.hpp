@@ -23,6 +23,8 @@ size_t peak_rss_bytes();            // getrusage ru_maxrss, in bytes
 
 // Writes JSON to `path` atomically ("-" = stdout), two-space indented.
 void write_json(const std::string& path, const Json& j);
+// Reads a JSON file; InputError naming the file when it cannot be opened or parsed.
+Json read_json_file(const std::string& path);
 
 }  // namespace bvhlab
 

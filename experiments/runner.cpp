@@ -19,6 +19,7 @@
 #include "core/error.hpp"
 #include "datasets/scenes.hpp"
 #include "experiments/commands.hpp"
+#include "experiments/summary.hpp"
 
 extern char** environ;
 
@@ -27,18 +28,6 @@ namespace fs = std::filesystem;
 namespace {
 
 const std::vector<std::string> kRaySets = {"primary", "shadow", "diffuse", "ao", "random"};
-
-Json read_json_file(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw InputError(path + ": cannot open");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  try {
-    return Json::parse(ss.str());
-  } catch (const Json::parse_error& e) {
-    throw InputError(path + ": not valid JSON (" + std::string(e.what()) + ")");
-  }
-}
 
 // Writes a sweep value into a pipeline stage: "binned_sah" + bins=4 -> "binned_sah:bins=4".
 std::string with_param(const std::string& pipeline, const std::string& key, const std::string& value,
@@ -142,7 +131,7 @@ void parse_shard(const std::string& text, unsigned& shard, unsigned& shards) {
   shards = n;
 }
 
-Experiment load_experiment(const std::string& path) {
+Experiment load_experiment(const std::string& path, const std::vector<std::string>& scenes_override) {
   const Json j = read_json_file(path);
   if (!j.is_object()) throw InputError(path + ": an experiment is a JSON object");
   check_keys(j, {"name", "description", "scenes", "pipelines", "threads", "rays", "runs", "primary_width", "epo",
@@ -151,7 +140,8 @@ Experiment load_experiment(const std::string& path) {
   Experiment e;
   e.path = path;
   e.name = j.value("name", fs::path(path).stem().string());
-  if (!j.contains("scenes") && !j.contains("animation")) throw InputError(path + ": 'scenes' is missing");
+  if (!j.contains("scenes") && !j.contains("animation") && scenes_override.empty())
+    throw InputError(path + ": 'scenes' is missing");
   if (!j.contains("pipelines")) throw InputError(path + ": 'pipelines' is missing");
 
   RunConfig base;
@@ -217,7 +207,9 @@ Experiment load_experiment(const std::string& path) {
   }
 
   std::vector<std::pair<std::string, std::string>> scene_frames;  // (scene, refit_to)
-  if (j.contains("scenes"))
+  if (!scenes_override.empty())
+    for (const auto& s : scenes_override) scene_frames.push_back({s, ""});
+  else if (j.contains("scenes"))
     for (const auto& s : list_of<std::string>(j["scenes"], path + ": scenes", "scene arguments")) scene_frames.push_back({s, ""});
   if (j.contains("animation")) {
     const Json& a = j["animation"];
@@ -266,44 +258,6 @@ Experiment load_experiment(const std::string& path) {
 
 namespace {
 
-void print_summary(const Json& results, std::ostream& os) {
-  // SAH relative to embree_medium on the same scene, when the experiment has it.
-  std::map<std::string, double> embree_sah;
-  for (const Json& r : results)
-    if (r.value("pipeline", "") == "embree_medium" && r.contains("sah"))
-      embree_sah[r["scene"]["name"].get<std::string>()] = r["sah"]["cost"].get<double>();
-  os << std::left << std::setw(34) << "scene" << std::setw(34) << "pipeline" << std::right << std::setw(4) << "thr" << std::setw(10) << "build ms"
-     << std::setw(9) << "SAH" << std::setw(9) << "SAH/EmbM" << std::setw(8) << "set" << std::setw(9) << "nodes/r"
-     << std::setw(9) << "tris/r" << std::setw(9) << "Mrays/s" << "\n";
-  for (const Json& r : results) {
-    const std::string scene = r["scene"].value("name", "?");
-    os << std::left << std::setw(34) << scene.substr(0, 33) << std::setw(34) << r.value("pipeline", "?").substr(0, 33)
-       << std::right << std::fixed;
-    if (r.contains("error")) {
-      os << "  error: " << r["error"].get<std::string>() << "\n";
-      continue;
-    }
-    os << std::setw(4) << r["build"]["threads"].get<unsigned>() << std::setw(10) << std::setprecision(1)
-       << r["build"]["time_ms"]["median"].get<double>() << std::setw(9)
-       << std::setprecision(2) << r["sah"]["cost"].get<double>();
-    if (embree_sah.count(scene) && embree_sah[scene] > 0)
-      os << std::setw(9) << std::setprecision(3) << r["sah"]["cost"].get<double>() / embree_sah[scene];
-    else
-      os << std::setw(9) << "-";
-    const Json* set = nullptr;
-    std::string set_name;
-    if (r.contains("rays"))
-      for (const std::string name : {"primary", "diffuse", "shadow", "ao", "random"})
-        if (r["rays"].contains(name)) { set = &r["rays"][name]; set_name = name; break; }
-    if (set) {
-      os << std::setw(8) << set_name << std::setw(9) << std::setprecision(1) << (*set)["node_tests"]["mean"].get<double>()
-         << std::setw(9) << (*set)["tri_tests"]["mean"].get<double>() << std::setw(9) << std::setprecision(2)
-         << (*set)["mrays_per_s"].get<double>();
-    }
-    os << (r.value("valid", true) ? "" : "  INVALID") << "\n";
-  }
-}
-
 void write_results(const std::string& dir, const std::string& name, const std::string& shard, Json results) {
   Json out{{"schema", kResultsSchema}, {"experiment", name}, {"shard", shard}, {"results", std::move(results)}};
   write_json((fs::path(dir) / "results.json").string(), out);
@@ -312,7 +266,7 @@ void write_results(const std::string& dir, const std::string& name, const std::s
 }  // namespace
 
 int cmd_run(const std::string& experiment_path, const RunnerOptions& o) {
-  const Experiment e = load_experiment(experiment_path);
+  const Experiment e = load_experiment(experiment_path, o.scenes);
   std::error_code ec;
   fs::create_directories(fs::path(o.out_dir) / "runs", ec);
   if (ec) throw InputError(o.out_dir + ": cannot create output directory (" + ec.message() + ")");
@@ -328,6 +282,7 @@ int cmd_run(const std::string& experiment_path, const RunnerOptions& o) {
   Json results = Json::array();
   std::string loaded_name;
   Scene loaded;
+  std::map<std::string, Json> native_builds;  // scene|threads|runs -> embree_native block
   for (size_t i = 0; i < mine.size(); ++i) {
     const RunConfig& c = *mine[i];
     const std::string file = (fs::path(o.out_dir) / "runs" / (c.id() + ".json")).string();
@@ -364,6 +319,14 @@ int cmd_run(const std::string& experiment_path, const RunnerOptions& o) {
       m.threads = c.threads;
       m.runs = c.runs;
       m.eval = EvalSpec{c.rays, c.width, c.epo, c.embree_native, ""};
+      // Embree's native builds depend on the scene, threads and runs alone: timed once
+      // per run of the experiment, not once per pipeline.
+      if (c.embree_native) {
+        const Scene& target_scene = c.refit_to.empty() ? loaded : target;
+        const std::string key = target_scene.name + "|" + std::to_string(c.threads) + "|" + std::to_string(c.runs);
+        if (!native_builds.count(key)) native_builds[key] = embree_native_builds(target_scene, c.threads, c.runs);
+        m.native_builds = &native_builds[key];
+      }
       r = measure(m, loaded, c.refit_to.empty() ? nullptr : &target).result;
       if (!r.value("valid", false) || !r.value("valid_hits", true)) ++failed;
     } catch (const std::exception& err) {
@@ -419,13 +382,6 @@ int cmd_merge(const std::vector<std::string>& dirs, const std::string& out_dir) 
   write_results(out_dir, name, "merged", results);
   std::cout << "merged " << results.size() << " results from " << dirs.size() << " directories into "
             << (fs::path(out_dir) / "results.json").string() << "\n";
-  return 0;
-}
-
-int cmd_summary(const std::string& results_path) {
-  const Json j = read_json_file(results_path);
-  if (j.value("schema", "") != kResultsSchema) throw InputError(results_path + ": not a bvhlab.results/1 file");
-  print_summary(j["results"], std::cout);
   return 0;
 }
 

@@ -35,10 +35,12 @@ struct Experiment {
 };
 
 // Throws InputError naming the file and the field on any unknown key or bad value.
-Experiment load_experiment(const std::string& path);
+// `scenes`, when not empty, replaces the file's "scenes" (run --scene).
+Experiment load_experiment(const std::string& path, const std::vector<std::string>& scenes = {});
 
 struct RunnerOptions {
   std::string out_dir;
+  std::vector<std::string> scenes;  // --scene (repeatable): instead of the experiment's
   unsigned shard = 1, shards = 1;  // --shard I/N: runs whose index % N == I-1
   bool quiet = false;
 };
@@ -46,7 +48,6 @@ struct RunnerOptions {
 int cmd_run(const std::string& experiment_path, const RunnerOptions& o);
 int cmd_merge(const std::vector<std::string>& dirs, const std::string& out_dir);
 int cmd_plot(const std::string& results_path, const std::string& out_dir);
-int cmd_summary(const std::string& results_path);
 
 // The `I/N` of --shard; throws InputError.
 void parse_shard(const std::string& text, unsigned& shard, unsigned& shards);

@@ -34,7 +34,11 @@ Json strip_timing(Json r) {
   r.erase("tool");
   r["build"].erase("time_ms");
   r["build"].erase("peak_rss_bytes");
-  for (auto& st : r["build"]["stages"]) st.erase("time_ms");
+  r["build"].erase("embree_call_ms");
+  for (auto& st : r["build"]["stages"]) {
+    st.erase("time_ms");
+    st.erase("parts");
+  }
   if (r.contains("rays"))
     for (auto& [k, s] : r["rays"].items())
       for (const char* f : {"time_ms", "time_ms_single", "time_ms_all_threads", "mrays_per_s", "mrays_per_s_all_threads"})
@@ -178,4 +182,44 @@ TEST_CASE("bad shard and merge arguments are usage errors", "[experiments]") {
   const CmdResult p = run_cmd({"plot", d + "/tiny.json", "--out", d + "/m"});
   CHECK(p.code == 2);
   CHECK(p.err.find("not a bvhlab.results/1") != std::string::npos);
+}
+
+TEST_CASE("embree_* results: the rtcBuildBVH call apart from the stage, native builds, schema", "[experiments][embree]") {
+  const std::string d = scratch_dir("exp_embree_call");
+  for (const char* builder : {"embree_low", "embree_medium", "embree_high"}) {
+    INFO(builder);
+    const std::string out = d + "/" + builder + ".json";
+    const CmdResult r = run_cmd({"build", "proc:random:n=20000", "--builder", builder, "--runs", "3", "--threads", "2",
+                                 "--embree-native", "--json", out, "--quiet"});
+    INFO(r.err);
+    REQUIRE(r.code == 0);
+    const Json j = load(out);
+    const Json& call = j["build"]["embree_call_ms"];
+    const Json& stage = j["build"]["stages"][0];
+    REQUIRE(stage["stage"] == builder);
+    // Each run's call is inside its stage, so the order holds for median, min and max.
+    for (const char* k : {"median", "min", "max"}) {
+      CHECK(call[k].get<double>() > 0.0);
+      CHECK(call[k].get<double>() <= stage["time_ms"][k].get<double>());
+      CHECK(call[k] == stage["parts"]["embree_call"][k]);
+    }
+    for (const char* part : {"prepare", "embree_call", "convert"}) CHECK(stage["parts"].contains(part));
+    // Embree's native scene builds, MEDIUM and HIGH, as many runs.
+    const Json& native = j["embree_native"];
+    CHECK(native["quality"] == "medium");
+    CHECK(native["build_runs"] == 3);
+    CHECK(native["build_time_ms"]["median"].get<double>() > 0.0);
+    REQUIRE(native["other"].size() == 1);
+    CHECK(native["other"][0]["quality"] == "high");
+    const CmdResult v = run_cmd({out}, BVHLAB_SOURCE_DIR "/scripts/validate_results.py");
+    INFO(v.out << v.err);
+    CHECK(v.code == 0);
+  }
+  // Our own builders report no Embree call; the summary accepts one result file.
+  const std::string ours = d + "/binned.json";
+  REQUIRE(run_cmd({"build", "proc:random:n=2000", "--builder", "binned_sah", "--json", ours, "--quiet"}).code == 0);
+  CHECK_FALSE(load(ours)["build"].contains("embree_call_ms"));
+  const CmdResult s = run_cmd({"summary", d + "/embree_medium.json"});
+  CHECK(s.code == 0);
+  CHECK(s.out.find("Embree native (rtcCommitScene, high)") != std::string::npos);
 }

@@ -1,0 +1,186 @@
+// `bvhlab summary` and the table `bvhlab run` prints: see summary.hpp.
+#include "experiments/summary.hpp"
+
+#include <algorithm>
+#include <iomanip>
+#include <iostream>
+#include <map>
+#include <sstream>
+#include <tuple>
+#include <vector>
+
+#include "core/error.hpp"
+
+namespace bvhlab {
+namespace {
+
+// The baseline of every ratio in the table.
+constexpr const char* kBaseline = "embree_medium";
+
+std::string fixed(double v, int digits) {
+  std::ostringstream os;
+  os << std::fixed << std::setprecision(digits) << v;
+  return os.str();
+}
+
+std::string ms3(const Json& t) {
+  return fixed(t["median"].get<double>(), 1) + " [" + fixed(t["min"].get<double>(), 1) + "-" +
+         fixed(t["max"].get<double>(), 1) + "]";
+}
+
+using SceneKey = std::pair<std::string, unsigned>;  // scene name, threads
+
+SceneKey key_of(const Json& r) {
+  return {r["scene"].value("name", "?"), r.contains("build") ? r["build"].value("threads", 0u) : 0u};
+}
+
+// What a result's builder costs: an embree_* stage's call alone, else the whole build.
+double cost_ms(const Json& r) {
+  const Json& b = r["build"];
+  return b.contains("embree_call_ms") ? b["embree_call_ms"]["median"].get<double>() : b["time_ms"]["median"].get<double>();
+}
+
+struct Row {
+  std::vector<std::string> cells;
+  std::vector<std::string> sub;  // indented lines under the row
+};
+
+}  // namespace
+
+void print_summary(const Json& results, std::ostream& os, bool markdown) {
+  std::map<SceneKey, const Json*> base;
+  for (const Json& r : results)
+    if (r.value("pipeline", "") == kBaseline && r.contains("sah") && r["build"].contains("embree_call_ms"))
+      base[key_of(r)] = &r;
+
+  std::vector<std::string> head = {"scene",   "pipeline", "thr",      "build ms [min-max]", "Embree call ms",
+                                   "t/EmbM", "SAH",      "SAH/EmbM", ""};
+  std::vector<std::string> sets;  // markdown: a column per ray set, in first-seen order
+  if (markdown) {
+    head.pop_back();
+    for (const Json& r : results)
+      if (r.contains("rays"))
+        for (const auto& [set, _] : r["rays"].items())
+          if (std::find(sets.begin(), sets.end(), set) == sets.end()) sets.push_back(set);
+    for (const auto& set : sets) head.push_back(set + " Mrays/s");
+  }
+  std::vector<Row> rows;
+  std::map<SceneKey, bool> native_done;
+  for (size_t i = 0; i < results.size(); ++i) {
+    const Json& r = results[i];
+    Row row;
+    const std::string scene = r["scene"].value("name", "?");
+    if (r.contains("error")) {
+      row.cells = {scene, r.value("pipeline", "?"), "", "error: " + r["error"].get<std::string>()};
+      rows.push_back(std::move(row));
+      continue;
+    }
+    const SceneKey key = key_of(r);
+    const Json* b = base.count(key) ? base[key] : nullptr;
+    const Json& build = r["build"];
+    row.cells = {scene,
+                 r.value("pipeline", "?"),
+                 std::to_string(build.value("threads", 0u)),
+                 build.value("runs", 0u) ? ms3(build["time_ms"]) : "-",
+                 build.contains("embree_call_ms") ? ms3(build["embree_call_ms"]) : "",
+                 b && build.value("runs", 0u) ? fixed(cost_ms(r) / cost_ms(*b), 2) + "x" : "-",
+                 fixed(r["sah"]["cost"].get<double>(), 2),
+                 b ? fixed(r["sah"]["cost"].get<double>() / (*b)["sah"]["cost"].get<double>(), 3) : "-",
+                 r.value("valid", true) ? "" : "INVALID"};
+    if (markdown) {
+      if (!r.value("valid", true)) row.cells[1] += " (INVALID)";
+      row.cells.pop_back();
+      for (const auto& set : sets)
+        row.cells.push_back(r.contains("rays") && r["rays"].contains(set)
+                                ? fixed(r["rays"][set]["mrays_per_s"].get<double>(), 2)
+                                : "");
+    }
+    if (r.contains("rays"))
+      for (const auto& [set, s] : r["rays"].items()) {
+        std::ostringstream line;
+        line << std::left << std::setw(8) << set << " nodes/ray " << fixed(s["node_tests"]["mean"].get<double>(), 1)
+             << "  tris/ray " << fixed(s["tri_tests"]["mean"].get<double>(), 1) << "  Mrays/s "
+             << fixed(s["mrays_per_s"].get<double>(), 2) << " (1 thread), "
+             << fixed(s.value("mrays_per_s_all_threads", 0.0), 2) << " (all)";
+        if (r.contains("embree_native") && r["embree_native"].contains("rays") && r["embree_native"]["rays"].contains(set))
+          line << "  Embree native " << fixed(r["embree_native"]["rays"][set]["mrays_per_s"].get<double>(), 2);
+        row.sub.push_back(line.str());
+      }
+    rows.push_back(std::move(row));
+    // Embree's own scene builds, once per scene and thread count, after its first row.
+    if (r.contains("embree_native") && !native_done[key]) {
+      std::vector<const Json*> all{&r["embree_native"]};
+      if (r["embree_native"].contains("other"))
+        for (const Json& o : r["embree_native"]["other"]) all.push_back(&o);
+      for (const Json* q : all) {
+        if (!q->contains("build_time_ms")) continue;
+        native_done[key] = true;
+        const double ms = (*q)["build_time_ms"]["median"].get<double>();
+        Row nr{{scene, "Embree native (rtcCommitScene, " + (*q)["quality"].get<std::string>() + ")",
+                 std::to_string(q->value("threads", 0u)), ms3((*q)["build_time_ms"]), "",
+                 b ? fixed(ms / cost_ms(*b), 2) + "x" : "-", "-", "-", ""},
+               {}};
+        nr.cells.resize(head.size());
+        rows.push_back(std::move(nr));
+      }
+    }
+  }
+  if (markdown) {
+    auto line = [&](const std::vector<std::string>& cells) {
+      os << "|";
+      for (const auto& c : cells) os << " " << c << " |";
+      os << "\n";
+    };
+    line(head);
+    os << "|---|---|";
+    for (size_t c = 2; c < head.size(); ++c) os << "---:|";
+    os << "\n";
+    for (const Row& row : rows) {
+      std::vector<std::string> cells = row.cells;
+      if (cells.size() == 4) cells.resize(head.size());  // an error row
+      line(cells);
+    }
+    os << "\nt/EmbM: the builder's time over embree_medium's rtcBuildBVH call alone, same scene and threads "
+          "(embree_* rows: their call alone; bvhlab's conversion to its tree format is not Embree's cost).\n";
+    return;
+  }
+  std::vector<size_t> width(head.size(), 0);
+  for (size_t c = 0; c < head.size(); ++c) width[c] = head[c].size();
+  for (const Row& row : rows)
+    for (size_t c = 0; c < row.cells.size() && c < width.size(); ++c)
+      if (!(row.cells.size() == 4 && c == 3)) width[c] = std::max(width[c], row.cells[c].size());
+  auto print_cells = [&](const std::vector<std::string>& cells) {
+    for (size_t c = 0; c < cells.size(); ++c) {
+      const bool last = c + 1 == cells.size();
+      const bool left = c < 2;
+      if (left) os << std::left << std::setw(int(width[c])) << cells[c];
+      else if (!last) os << std::right << std::setw(int(width[c])) << cells[c];
+      else os << cells[c];
+      if (!last) os << "  ";
+    }
+    os << "\n";
+  };
+  print_cells(head);
+  for (const Row& row : rows) {
+    print_cells(row.cells);
+    for (const std::string& s : row.sub) os << std::string(width[0] + 2, ' ') << s << "\n";
+  }
+  os << "t/EmbM: what the builder costs over embree_medium's rtcBuildBVH call alone, same scene and threads\n"
+        "(an embree_* row counts its call alone: bvhlab's conversion to its tree format is not Embree's cost).\n";
+}
+
+int cmd_summary(const std::string& path, bool markdown) {
+  const Json j = read_json_file(path);
+  if (j.is_object() && j.value("schema", "") == kResultsSchema) {
+    print_summary(j["results"], std::cout, markdown);
+    return 0;
+  }
+  if (j.is_object() && j.value("schema", "") == kResultSchema) {
+    print_summary(Json::array({j}), std::cout, markdown);
+    return 0;
+  }
+  throw InputError(path + ": neither a " + std::string(kResultsSchema) + " file (bvhlab run) nor a " +
+                   std::string(kResultSchema) + " result (bvhlab build/eval --json)");
+}
+
+}  // namespace bvhlab

@@ -1,0 +1,23 @@
+// The plain-text table of results that `bvhlab run` prints and `bvhlab summary` prints
+// again from a file.
+#pragma once
+
+#include <ostream>
+#include <string>
+
+#include "experiments/report.hpp"
+
+namespace bvhlab {
+
+// One row per result, every ray set under it, Embree's native builds after each scene.
+// Time ratios are to embree_medium's rtcBuildBVH call alone on the same scene and
+// thread count (what choosing Embree costs); SAH ratios to embree_medium's tree.
+// `markdown`: a Markdown table instead, one row per result, one column of Mrays/s
+// (one thread) per ray set, for docs and notes.
+void print_summary(const Json& results, std::ostream& os, bool markdown = false);
+
+// `bvhlab summary FILE [--markdown]`: FILE is a results.json of `run`/`merge`, or one
+// result object as `build --json` and `eval --json` write it.
+int cmd_summary(const std::string& path, bool markdown = false);
+
+}  // namespace bvhlab
