@@ -9,6 +9,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <limits>
 #include <random>
 
@@ -399,6 +400,15 @@ TEST_CASE("Embree's tree is converted in parallel to the bytes of the serial dep
   scenes.push_back(load_scene("proc:flat", true));  // zero coordinates: leaf boxes summed again in sorted order
   scenes.push_back(load_scene("proc:teapot_in_stadium", true));
   for (const auto& name : default_scenes()) scenes.push_back(load_scene(name, true));
+  // More scenes from outside the project (the architectural ones), ':'-separated.
+  if (const char* extra = std::getenv("BVHLAB_EXTRA_SCENES")) {
+    std::string list = extra;
+    for (size_t b = 0, e; b < list.size(); b = e + 1) {
+      e = list.find(':', b);
+      if (e == std::string::npos) e = list.size();
+      if (e > b) scenes.push_back(load_scene(list.substr(b, e - b), true));
+    }
+  }
   for (const Scene& s : scenes) {
     const BuildInput in = make_build_input(s);
     for (const EmbreeQuality q : {EmbreeQuality::Low, EmbreeQuality::Medium, EmbreeQuality::High}) {
