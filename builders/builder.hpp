@@ -93,6 +93,9 @@ struct RegistryEntry {
   std::string summary;             // one line: method, paper, when to use
   std::vector<ParamSpec> params;   // stage-specific keys (common ones are added for builders)
   std::function<StageFn(ParamReader&)> configure;
+  // A pass that moves the tree to another scene's vertices (refit): it runs only with a
+  // target scene (build --refit-to, an experiment's "animation").
+  bool needs_target_scene = false;
 };
 
 class Registry {
@@ -134,12 +137,14 @@ class Pipeline {
   const CommonConfig& common() const { return common_; }
   // {"builder": name, "max_leaf_size": 8, ..., "passes": [{"pass": "treelet", ...}]}
   const nlohmann::ordered_json& resolved_config() const { return config_; }
-  bool has_pass(const std::string& name) const;
+  // Some stage needs a target scene (RegistryEntry::needs_target_scene).
+  bool needs_target_scene() const;
 
  private:
   struct Stage {
     std::string name;
     StageFn fn;
+    bool needs_target_scene = false;
   };
   std::string text_;
   CommonConfig common_;

@@ -85,7 +85,8 @@ BVHLAB_REGISTER(RegistryEntry{
     {},
     [](ParamReader&) -> StageFn {
       return [](Tree& tree, const BuildContext& ctx) { refit(tree, ctx.scene); };
-    }});
+    },
+    true});  // needs a target scene
 
 }  // namespace
 }  // namespace bvhlab

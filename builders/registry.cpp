@@ -197,15 +197,15 @@ Pipeline Pipeline::parse(const std::string& text) {
       for (auto& [k, v] : r.resolved().items()) pc[k] = v;
       passes.push_back(pc);
     }
-    p.stages_.push_back({name, std::move(fn)});
+    p.stages_.push_back({name, std::move(fn), e->needs_target_scene});
   }
   p.config_["passes"] = passes;
   return p;
 }
 
-bool Pipeline::has_pass(const std::string& name) const {
-  for (size_t i = 1; i < stages_.size(); ++i)
-    if (stages_[i].name == name) return true;
+bool Pipeline::needs_target_scene() const {
+  for (const Stage& st : stages_)
+    if (st.needs_target_scene) return true;
   return false;
 }
 
@@ -223,8 +223,9 @@ Tree Pipeline::run(const Scene& scene, const BuildInput& input, Executor& exec, 
   const Scene* cur = &scene;
   const BuildInput* cur_in = &input;
   for (size_t i = 0; i < stages_.size(); ++i) {
-    if (stages_[i].name == "refit") {
-      if (!refit_to) throw InputError("pipeline '" + text_ + "': the refit pass needs a target scene (--refit-to SCENE2)");
+    if (stages_[i].needs_target_scene) {
+      if (!refit_to)
+        throw InputError("pipeline '" + text_ + "': the " + stages_[i].name + " pass needs a target scene (--refit-to SCENE2)");
       if (refit_to->triangle_count() != scene.triangle_count())
         throw InputError("refit: target scene " + refit_to->name + " has " + std::to_string(refit_to->triangle_count()) +
                          " triangles, the tree's scene " + std::to_string(scene.triangle_count()));

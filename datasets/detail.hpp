@@ -13,6 +13,8 @@ namespace bvhlab::detail {
 
 // `proc:NAME[:k=v,...]` without the `proc:` prefix.
 Scene make_procedural(const std::string& spec);
+// The same checks without generating anything: InputError on a bad name, key or value.
+void check_procedural(const std::string& spec);
 
 // One line per procedural scene for builtin_scenes().
 struct ProcInfo {
@@ -38,6 +40,8 @@ Scene cached_loop_subdivide(const Scene& in, int levels);
 
 // Lowercase extension with the dot (".off"), or "" if none.
 std::string lower_extension(const std::string& path);
+// InputError unless `path` has a mesh extension and is a readable regular file.
+void check_mesh_path(const std::string& path);
 
 // `@twist=A` / `@wave=A` (datasets/deform.cpp): kind "twist" or "wave".
 void deform(Scene& s, const std::string& kind, double amount);

@@ -300,7 +300,10 @@ std::string format_number(double v) {
 
 }  // namespace
 
-Scene make_procedural(const std::string& spec) {
+namespace {
+
+// The generator and the parameter values of a `proc:` spec, every value checked.
+std::pair<const Generator*, Values> parse_procedural(const std::string& spec) {
   const std::string arg = "proc:" + spec;
   const size_t colon = spec.find(':');
   const std::string name = spec.substr(0, colon);
@@ -354,6 +357,15 @@ Scene make_procedural(const std::string& spec) {
       if (pos > rest.size()) break;
     }
   }
+  return {gen, values};
+}
+
+}  // namespace
+
+void check_procedural(const std::string& spec) { parse_procedural(spec); }
+
+Scene make_procedural(const std::string& spec) {
+  const auto [gen, values] = parse_procedural(spec);
   Scene s;
   s.triangles = gen->make(values);
   s.classify();

@@ -65,12 +65,10 @@ double parse_lod(const std::string& arg, const std::string& value) {
   return r;
 }
 
-}  // namespace
-
-Scene load_scene(const std::string& arg, bool quiet) {
+// The modifiers of `arg`, each validated, in the order given; `base` gets the rest.
+std::vector<std::pair<std::string, double>> parse_steps(const std::string& arg, std::string& base) {
   std::vector<Modifier> mods;
-  const std::string base = split_modifiers(arg, mods);
-  // Validated before any loading, so a typo fails fast; applied in the order given.
+  base = split_modifiers(arg, mods);
   std::vector<std::pair<std::string, double>> steps;
   for (const Modifier& m : mods) {
     if (m.name == "subdiv") steps.push_back({m.name, parse_subdiv(arg, m.value)});
@@ -81,6 +79,27 @@ Scene load_scene(const std::string& arg, bool quiet) {
       throw InputError(arg + ": unknown modifier '@" + m.name +
                        "' (valid: @subdiv=K, @lod=R, @scale=S, @translate=T, @twist=A, @wave=A)");
   }
+  return steps;
+}
+
+}  // namespace
+
+void resolve_scene(const std::string& arg) {
+  std::string base;
+  parse_steps(arg, base);
+  if (base.rfind("cgal:", 0) == 0) {
+    detail::cgal_mesh_path(base.substr(5));
+  } else if (base.rfind("proc:", 0) == 0) {
+    detail::check_procedural(base.substr(5));
+  } else {
+    detail::check_mesh_path(base);
+  }
+}
+
+Scene load_scene(const std::string& arg, bool quiet) {
+  // Validated before any loading, so a typo fails fast; applied in the order given.
+  std::string base;
+  const auto steps = parse_steps(arg, base);
 
   Scene s;
   if (base.rfind("cgal:", 0) == 0) s = load_mesh_file(detail::cgal_mesh_path(base.substr(5)));

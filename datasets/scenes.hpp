@@ -17,6 +17,12 @@ Scene load_scene(const std::string& arg, bool quiet = false);
 // Only the file forms (.off .obj .ply .stl .om).
 Scene load_mesh_file(const std::string& path);
 
+// Every check that needs no loading: modifiers and their values, the file's extension
+// and that it is a readable regular file, the cgal: name, the proc: name and
+// parameters. Throws the InputError load_scene would; experiments call it for every
+// scene before the first measurement.
+void resolve_scene(const std::string& arg);
+
 struct SceneDescription {
   std::string name;     // e.g. "cgal:bunny00" or "proc:grid"
   std::string summary;  // what it is, parameters and defaults

@@ -122,7 +122,8 @@ std::vector<PipelineCost> measure_costs(const Scene& scene, const AdviseOptions&
   std::vector<Pipeline> parsed;
   for (const std::string& p : pipelines) {
     parsed.push_back(Pipeline::parse(p));
-    if (parsed.back().has_pass("refit")) throw InputError("advise: " + p + ": the refit pass needs a second scene");
+    if (parsed.back().needs_target_scene())
+      throw InputError("advise: " + p + ": a pass of it moves the tree to a second scene (refit), which advise does not give");
   }
 
   Executor exec(o.threads);
@@ -277,7 +278,7 @@ Json advice_json(const Scene& scene, const AdviseOptions& o, const Advice& a, co
               {"rays", a.rays},
               {"ranking", ranking},
               {"crossovers", cross},
-              {"tool", tool_json(probe.threads())},
+              {"tool", tool_json(probe)},
               {"scene", scene_json(scene)},
               {"ray_set", o.ray_set},
               {"sample", {{"width", o.sample_width}, {"rays", a.ranking.empty() ? 0 : a.ranking[0].cost.sample_rays}}},

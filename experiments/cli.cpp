@@ -113,7 +113,7 @@ int cli_main(int argc, char** argv) {
   auto* build = app.add_subcommand("build", "build a tree with a PIPELINE, time it, check it, write tree and JSON");
   build->add_option("SCENE", bo.scene, "scene argument")->required();
   build->add_option("--builder", bo.pipeline, "builder[:k=v,...][+pass[:k=v,...]]... (see `bvhlab builders`)")->required();
-  build->add_option("--threads", bo.threads, "threads (default: all cores)")->check(CLI::Range(1, 1024));
+  build->add_option("--threads", bo.threads, "threads (0 = default: all cores; at most 1024)")->check(CLI::Range(0u, kMaxThreads));
   build->add_option("--runs", bo.runs, "timed builds (median/min/max reported; one untimed warm-up when > 1)")
       ->check(CLI::Range(1, 1000));
   build->add_option("--tree", bo.tree_out, "write the tree file here");
@@ -128,7 +128,7 @@ int cli_main(int argc, char** argv) {
   eval->add_option("SCENE", eo.scene, "scene argument")->required();
   eval->add_option("--tree", eo.tree_in, "tree file (.bvh)")->required();
   eval->add_option("--rays", eo.rays, "comma-separated ray sets: primary,shadow,diffuse,ao,random");
-  eval->add_option("--threads", eo.threads, "threads (default: all cores)")->check(CLI::Range(1, 1024));
+  eval->add_option("--threads", eo.threads, "threads (0 = default: all cores; at most 1024)")->check(CLI::Range(0u, kMaxThreads));
   eval->add_option("--json", eo.json_out, "write the result JSON here ('-' = stdout)");
   eval->add_option("--width", eo.width, "primary rays per row (and column)")->check(CLI::Range(1, 8192));
   eval->add_option("--ct", eo.ct, "SAH cost of an inner node (default 1)");
@@ -146,8 +146,9 @@ int cli_main(int argc, char** argv) {
   RunnerOptions ro;
   auto* run = app.add_subcommand("run", "run an experiment (a sweep); resumable; writes DIR/results.json");
   run->add_option("EXPERIMENT", exp_path, "experiment file (.json), see docs/experiments.md")->required();
-  run->add_option("--out", ro.out_dir, "output directory")->required();
+  run->add_option("--out", ro.out_dir, "output directory (required unless --dry-run)");
   run->add_option("--shard", shard_text, "run only slice I of N (1-based), for batch schedulers");
+  run->add_flag("--dry-run", ro.dry_run, "check the experiment and list its configurations; measure nothing");
   run->add_option("--scene", ro.scenes, "run on this scene instead of the experiment's scenes (repeat for several)");
   run->add_flag("--quiet", ro.quiet, "no progress line, no table");
 
@@ -173,7 +174,7 @@ int cli_main(int argc, char** argv) {
   stress->add_option("--scene", so.scenes, "only these scenes (repeatable; default: the corpus)");
   stress->add_option("--builder", so.pipelines, "only these pipelines (repeatable; default: every builder and pass)");
   stress->add_option("--timeout", so.timeout_s, "seconds per case before it counts as a timeout")->check(CLI::Range(0.1, 86400.0));
-  stress->add_option("--threads", so.threads, "threads per case (default: all cores)")->check(CLI::Range(1, 1024));
+  stress->add_option("--threads", so.threads, "threads per case (0 = default: all cores; at most 1024)")->check(CLI::Range(0u, kMaxThreads));
   stress->add_option("--json", so.json_out, "write the outcome matrix here");
   stress->add_option("--markdown", so.markdown_out, "write the matrix as a Markdown table here");
   stress->add_flag("--quiet", so.quiet, "no progress, no table");
@@ -185,8 +186,8 @@ int cli_main(int argc, char** argv) {
   advise->add_option("--ray-set", ao.options.ray_set, "the kind of rays: primary, shadow, diffuse, ao, random");
   advise->add_option("--builders", ao.pipelines, "comma-separated pipelines (default: every builder, lbvh+treelet, binned_sah+treelet)");
   advise->add_flag("--all", ao.all, "also sweep_sah and embree_high on scenes above 200k triangles");
-  advise->add_option("--threads", ao.options.threads, "build threads (default: all cores); tracing is timed on 1 thread")
-      ->check(CLI::Range(1, 1024));
+  advise->add_option("--threads", ao.options.threads, "build threads (0 = default: all cores); tracing is timed on 1 thread")
+      ->check(CLI::Range(0u, kMaxThreads));
   advise->add_option("--sample-width", ao.options.sample_width, "the sample: this many primary rays per side (default 64)")
       ->check(CLI::Range(1, 4096));
   advise->add_flag("--no-cache", [&](int64_t) { ao.options.cache = false; }, "measure again, ignoring cached measurements");

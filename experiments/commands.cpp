@@ -202,7 +202,7 @@ Json embree_native_builds(const Scene& scene, unsigned threads, unsigned runs) {
 
 Measured measure(const MeasureSpec& spec, const Scene& scene, const Scene* refit_to) {
   const Pipeline pipeline = Pipeline::parse(spec.pipeline);
-  const bool refit = pipeline.has_pass("refit");
+  const bool refit = pipeline.needs_target_scene();
   if (refit && !refit_to) throw InputError("--builder " + spec.pipeline + ": the refit pass needs --refit-to SCENE2");
   if (!refit && refit_to) throw InputError("--refit-to given but the pipeline has no refit pass");
   const Scene& final_scene = refit ? *refit_to : scene;
@@ -248,10 +248,12 @@ Measured measure(const MeasureSpec& spec, const Scene& scene, const Scene* refit
 
   Json& j = m.result;
   j["schema"] = kResultSchema;
-  j["tool"] = tool_json(exec.threads());
+  j["tool"] = tool_json(exec);
   j["scene"] = scene_json(final_scene);
   if (auto lod = lod_json(final_scene, exec)) j["scene"]["lod"] = std::move(*lod);  // @lod=R scenes only
   j["pipeline"] = spec.pipeline;
+  // A refit result is on the target scene; the tree was built on another one.
+  if (refit) j["refit"] = {{"built_on", scene.name}, {"built_on_hash", hash_hex(scene_hash(scene))}};
   j["config"] = pipeline.resolved_config();
   j["build"] = {{"time_ms", time_stats(times)},
                 {"runs", times.size()},
@@ -327,7 +329,7 @@ int cmd_eval(const EvalCliOptions& o) {
 
   Json j;
   j["schema"] = kResultSchema;
-  j["tool"] = tool_json(exec.threads());
+  j["tool"] = tool_json(exec);
   j["scene"] = scene_json(scene);
   if (auto lod = lod_json(scene, exec)) j["scene"]["lod"] = std::move(*lod);  // @lod=R scenes only
   j["pipeline"] = "file:" + o.tree_in;

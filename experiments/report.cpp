@@ -3,6 +3,8 @@
 #include <sys/resource.h>
 
 #include <fstream>
+#include <mutex>
+#include <set>
 #include <sstream>
 #include <iostream>
 
@@ -30,15 +32,28 @@ size_t peak_rss_bytes() {
   return static_cast<size_t>(u.ru_maxrss) * 1024;
 }
 
-Json tool_json(unsigned threads) {
+Json tool_json(const Executor& exec) {
   static const std::string cpu = cpu_name();
-  return Json{{"version", build_info::kVersion},
-              {"git_commit", build_info::kGitCommit},
-              {"compiler", build_info::kCompiler},
-              {"flags", build_info::kFlags},
-              {"build_type", build_info::kBuildType},
-              {"cpu", cpu},
-              {"threads", threads}};
+  Json j{{"version", build_info::kVersion},
+         {"git_commit", build_info::kGitCommit},
+         {"compiler", build_info::kCompiler},
+         {"flags", build_info::kFlags},
+         {"build_type", build_info::kBuildType},
+         {"cpu", cpu},
+         {"threads", exec.threads()}};
+  if (exec.requested() != exec.threads()) j["threads_requested"] = exec.requested();
+  warn_if_fewer_threads(exec);
+  return j;
+}
+
+void warn_if_fewer_threads(const Executor& exec) {
+  static std::mutex m;
+  static std::set<unsigned> warned;
+  if (exec.requested() == exec.threads()) return;
+  std::lock_guard<std::mutex> lock(m);
+  if (!warned.insert(exec.requested()).second) return;
+  std::cerr << "bvhlab: warning: " << exec.requested() << " threads asked, " << exec.threads()
+            << " ran (the cores this process may use); results record " << exec.threads() << "\n";
 }
 
 Json scene_json(const Scene& scene) {

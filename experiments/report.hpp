@@ -6,6 +6,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "core/executor.hpp"
 #include "core/scene.hpp"
 #include "core/tree.hpp"
 
@@ -16,7 +17,10 @@ using Json = nlohmann::ordered_json;
 inline constexpr const char* kResultSchema = "bvhlab.result/1";
 inline constexpr const char* kResultsSchema = "bvhlab.results/1";
 
-Json tool_json(unsigned threads);   // {version, git_commit, compiler, flags, cpu, threads}
+// {version, git_commit, compiler, flags, cpu, threads}: the threads that ran, and
+// threads_requested where fewer ran than asked (warned once per count on stderr).
+Json tool_json(const Executor& exec);
+void warn_if_fewer_threads(const Executor& exec);
 Json scene_json(const Scene& scene);
 std::string cpu_name();
 size_t peak_rss_bytes();            // getrusage ru_maxrss, in bytes

@@ -27,80 +27,6 @@ namespace bvhlab {
 namespace fs = std::filesystem;
 namespace {
 
-const std::vector<std::string> kRaySets = {"primary", "shadow", "diffuse", "ao", "random"};
-
-// Writes a sweep value into a pipeline stage: "binned_sah" + bins=4 -> "binned_sah:bins=4".
-std::string with_param(const std::string& pipeline, const std::string& key, const std::string& value,
-                       const std::string& where) {
-  std::vector<std::string> stages;
-  {
-    std::stringstream ss(pipeline);
-    std::string s;
-    while (std::getline(ss, s, '+')) stages.push_back(s);
-  }
-  std::string stage_name, k = key;
-  size_t target = 0;
-  if (const auto dot = key.find('.'); dot != std::string::npos) {
-    stage_name = key.substr(0, dot);
-    k = key.substr(dot + 1);
-    target = stages.size();
-    for (size_t i = 0; i < stages.size(); ++i)
-      if (stages[i].substr(0, stages[i].find(':')) == stage_name) { target = i; break; }
-    if (target == stages.size())
-      throw InputError(where + ": sweep key '" + key + "' names stage '" + stage_name + "', which pipeline '" +
-                       pipeline + "' does not have");
-  }
-  std::string& st = stages[target];
-  // A key both fixed in the pipeline and swept is ambiguous: refuse it.
-  const auto colon = st.find(':');
-  if (colon != std::string::npos) {
-    std::stringstream ps(st.substr(colon + 1));
-    std::string item;
-    while (std::getline(ps, item, ','))
-      if (item.substr(0, item.find('=')) == k)
-        throw InputError(where + ": sweep key '" + key + "' is also fixed in pipeline '" + pipeline + "'");
-  }
-  st += (colon == std::string::npos ? ":" : ",") + k + "=" + value;
-  std::string out;
-  for (size_t i = 0; i < stages.size(); ++i) out += (i ? "+" : "") + stages[i];
-  return out;
-}
-
-std::string sweep_value(const Json& v, const std::string& where) {
-  if (v.is_number_integer()) return std::to_string(v.get<long long>());
-  if (v.is_number_float()) {
-    std::ostringstream os;
-    os << std::setprecision(9) << v.get<double>();
-    return os.str();
-  }
-  if (v.is_string()) return v.get<std::string>();
-  throw InputError(where + ": sweep values must be numbers or strings, got " + v.dump());
-}
-
-template <class T>
-std::vector<T> list_of(const Json& j, const std::string& where, const char* what) {
-  std::vector<T> v;
-  const Json arr = j.is_array() ? j : Json::array({j});
-  if (arr.empty()) throw InputError(where + ": expected a non-empty list of " + what);
-  for (const Json& e : arr) {
-    try {
-      v.push_back(e.get<T>());
-    } catch (const Json::exception&) {
-      throw InputError(where + ": expected " + what + ", got " + e.dump());
-    }
-  }
-  return v;
-}
-
-void check_keys(const Json& obj, const std::set<std::string>& valid, const std::string& where) {
-  for (auto it = obj.begin(); it != obj.end(); ++it)
-    if (!valid.count(it.key())) {
-      std::string list;
-      for (const auto& k : valid) list += (list.empty() ? "" : ", ") + k;
-      throw InputError(where + ": unknown key '" + it.key() + "'; valid keys: " + list);
-    }
-}
-
 bool isatty_stderr() { return ::isatty(2) == 1; }
 
 std::string fmt_seconds(double s) {
@@ -131,131 +57,6 @@ void parse_shard(const std::string& text, unsigned& shard, unsigned& shards) {
   shards = n;
 }
 
-Experiment load_experiment(const std::string& path, const std::vector<std::string>& scenes_override) {
-  const Json j = read_json_file(path);
-  if (!j.is_object()) throw InputError(path + ": an experiment is a JSON object");
-  check_keys(j, {"name", "description", "scenes", "pipelines", "threads", "rays", "runs", "primary_width", "epo",
-                 "embree_native", "animation"},
-             path);
-  Experiment e;
-  e.path = path;
-  e.name = j.value("name", fs::path(path).stem().string());
-  if (!j.contains("scenes") && !j.contains("animation") && scenes_override.empty())
-    throw InputError(path + ": 'scenes' is missing");
-  if (!j.contains("pipelines")) throw InputError(path + ": 'pipelines' is missing");
-
-  RunConfig base;
-  base.runs = j.contains("runs") ? list_of<unsigned>(j["runs"], path + ": runs", "a positive integer").at(0) : 3;
-  if (base.runs < 1 || base.runs > 1000) throw InputError(path + ": runs: expected 1..1000");
-  if (j.contains("rays")) {
-    base.rays = list_of<std::string>(j["rays"], path + ": rays", "ray set names");
-    for (const auto& r : base.rays)
-      if (std::find(kRaySets.begin(), kRaySets.end(), r) == kRaySets.end())
-        throw InputError(path + ": rays: unknown ray set '" + r + "'; valid: primary, shadow, diffuse, ao, random");
-  }
-  base.width = j.contains("primary_width") ? j["primary_width"].get<unsigned>() : 256;
-  if (base.width < 1 || base.width > 8192) throw InputError(path + ": primary_width: expected 1..8192");
-  base.epo = j.value("epo", false);
-  base.embree_native = j.value("embree_native", false);
-  std::vector<unsigned> threads = {0};
-  if (j.contains("threads")) threads = list_of<unsigned>(j["threads"], path + ": threads", "thread counts (0 = all cores)");
-
-  // Pipelines: strings, or {"pipeline": "...", "sweep": {"key": [values]}}.
-  std::vector<std::string> pipelines;
-  const Json& pl = j["pipelines"];
-  if (!pl.is_array() || pl.empty()) throw InputError(path + ": pipelines: expected a non-empty list");
-  for (size_t p = 0; p < pl.size(); ++p) {
-    const std::string where = path + ": pipelines[" + std::to_string(p) + "]";
-    std::vector<std::string> expanded;
-    if (pl[p].is_string()) {
-      expanded.push_back(pl[p].get<std::string>());
-    } else if (pl[p].is_object()) {
-      check_keys(pl[p], {"pipeline", "sweep"}, where);
-      if (!pl[p].contains("pipeline") || !pl[p]["pipeline"].is_string())
-        throw InputError(where + ": 'pipeline' (a string) is missing");
-      expanded.push_back(pl[p]["pipeline"].get<std::string>());
-      if (pl[p].contains("sweep")) {
-        const Json& sw = pl[p]["sweep"];
-        if (!sw.is_object() || sw.empty()) throw InputError(where + ".sweep: expected an object of key: [values]");
-        for (auto it = sw.begin(); it != sw.end(); ++it) {
-          const std::string w = where + ".sweep." + it.key();
-          if (!it.value().is_array() || it.value().empty()) throw InputError(w + ": expected a non-empty list of values");
-          std::vector<std::string> next;
-          for (const std::string& base_p : expanded)
-            for (const Json& v : it.value()) {
-              next.push_back(with_param(base_p, it.key(), sweep_value(v, w), w));
-              try {
-                Pipeline::parse(next.back());  // name the sweep key that brought a bad value
-              } catch (const InputError& err) {
-                throw InputError(w + ": " + err.what());
-              }
-            }
-          expanded = std::move(next);
-        }
-      }
-    } else {
-      throw InputError(where + ": expected a pipeline string or {\"pipeline\": ..., \"sweep\": {...}}");
-    }
-    for (const auto& s : expanded) {
-      try {
-        Pipeline::parse(s);  // every key and range checked before anything runs
-      } catch (const InputError& err) {
-        throw InputError(where + ": " + err.what());
-      }
-      pipelines.push_back(s);
-    }
-  }
-
-  std::vector<std::pair<std::string, std::string>> scene_frames;  // (scene, refit_to)
-  if (!scenes_override.empty())
-    for (const auto& s : scenes_override) scene_frames.push_back({s, ""});
-  else if (j.contains("scenes"))
-    for (const auto& s : list_of<std::string>(j["scenes"], path + ": scenes", "scene arguments")) scene_frames.push_back({s, ""});
-  if (j.contains("animation")) {
-    const Json& a = j["animation"];
-    const std::string where = path + ": animation";
-    check_keys(a, {"scene", "deform", "frames", "amplitude"}, where);
-    if (!a.contains("scene") || !a["scene"].is_string()) throw InputError(where + ": 'scene' (a string) is missing");
-    const std::string deform = a.value("deform", "twist");
-    if (deform != "twist" && deform != "wave") throw InputError(where + ".deform: expected twist or wave");
-    const unsigned frames = a.value("frames", 8u);
-    if (frames < 1 || frames > 1000) throw InputError(where + ".frames: expected 1..1000");
-    const double amp = a.value("amplitude", 1.0);
-    for (unsigned f = 0; f <= frames; ++f) {
-      std::ostringstream frame;
-      frame << a["scene"].get<std::string>() << "@" << deform << "=" << std::setprecision(6) << amp * f / frames;
-      scene_frames.push_back({a["scene"].get<std::string>(), frame.str()});
-    }
-  }
-
-  for (const auto& [scene, frame] : scene_frames)
-    for (const auto& p : pipelines)
-      for (unsigned t : threads) {
-        const bool refit = Pipeline::parse(p).has_pass("refit");
-        // Animation frames: refit pipelines move the frame-0 tree to each frame, the
-        // others are rebuilt on the frame itself (the baseline the refit is judged by).
-        if (!frame.empty() && !refit) {
-          RunConfig c = base;
-          c.scene = frame;
-          c.pipeline = p;
-          c.threads = t;
-          c.index = e.runs.size();
-          e.runs.push_back(c);
-          continue;
-        }
-        if (refit && frame.empty()) continue;  // refit only makes sense over frames
-        RunConfig c = base;
-        c.scene = scene;
-        c.refit_to = frame;
-        c.pipeline = p;
-        c.threads = t;
-        c.index = e.runs.size();
-        e.runs.push_back(c);
-      }
-  if (e.runs.empty()) throw InputError(path + ": the experiment expands to no runs");
-  return e;
-}
-
 namespace {
 
 void write_results(const std::string& dir, const std::string& name, const std::string& shard, Json results) {
@@ -265,8 +66,43 @@ void write_results(const std::string& dir, const std::string& name, const std::s
 
 }  // namespace
 
+namespace {
+
+// A new directory, or one that holds this experiment's runs (resumed). Another
+// experiment's results there are refused: its table and charts would be mixed with
+// this one's.
+void check_out_dir(const std::string& dir, const std::string& name) {
+  std::error_code ec;
+  if (fs::exists(dir, ec) && !fs::is_directory(dir, ec))
+    throw InputError(dir + ": exists and is not a directory (--out names a directory)");
+  const std::string results = (fs::path(dir) / "results.json").string();
+  if (!fs::exists(results, ec)) return;
+  Json prev;
+  try {
+    prev = read_json_file(results);
+  } catch (const InputError&) {
+    return;  // cut short by a crash: this run writes it anew
+  }
+  const std::string other = prev.is_object() ? prev.value("experiment", "") : "";
+  if (other != name)
+    throw InputError(dir + ": holds the results of experiment '" + other + "', not '" + name +
+                     "'; give another --out, or remove " + results);
+}
+
+}  // namespace
+
 int cmd_run(const std::string& experiment_path, const RunnerOptions& o) {
   const Experiment e = load_experiment(experiment_path, o.scenes);
+  if (o.dry_run) {
+    for (const RunConfig& c : e.runs)
+      if (c.index % o.shards == o.shard - 1)
+        std::cout << c.index << "  " << c.scene << "  " << c.pipeline << "  threads " << c.threads
+                  << (c.refit_to.empty() ? "" : "  refit to " + c.refit_to) << "\n";
+    std::cout << e.runs.size() << " configurations in " << e.name << "\n";
+    return 0;
+  }
+  if (o.out_dir.empty()) throw InputError("run: --out DIR is required (where the results go)");
+  check_out_dir(o.out_dir, e.name);
   std::error_code ec;
   fs::create_directories(fs::path(o.out_dir) / "runs", ec);
   if (ec) throw InputError(o.out_dir + ": cannot create output directory (" + ec.message() + ")");

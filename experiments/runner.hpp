@@ -43,6 +43,7 @@ struct RunnerOptions {
   std::vector<std::string> scenes;  // --scene (repeatable): instead of the experiment's
   unsigned shard = 1, shards = 1;  // --shard I/N: runs whose index % N == I-1
   bool quiet = false;
+  bool dry_run = false;  // list the configurations, measure nothing
 };
 
 int cmd_run(const std::string& experiment_path, const RunnerOptions& o);

@@ -54,7 +54,7 @@ void run_case(int fd, const std::string& scene_arg, const std::string& pipeline_
     Executor exec(threads);
     say({{"phase", "build"}});
     const auto t0 = std::chrono::steady_clock::now();
-    const Tree tree = pipeline.run(scene, input, exec, pipeline.has_pass("refit") ? &scene : nullptr);
+    const Tree tree = pipeline.run(scene, input, exec, pipeline.needs_target_scene() ? &scene : nullptr);
     const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     say({{"phase", "check"}});
     const auto v = check_tree(tree, scene, pipeline.common().max_leaf_size, 5);
@@ -262,7 +262,7 @@ int cmd_stress(const StressOptions& o) {
     }
   if (progress) std::cerr << "\r\033[K";
 
-  Json out{{"schema", "bvhlab.stress/1"}, {"tool", tool_json(o.threads ? o.threads : Executor::default_threads())},
+  Json out{{"schema", "bvhlab.stress/1"}, {"tool", tool_json(Executor(o.threads))},
            {"timeout_s", o.timeout_s}, {"scenes", scenes}, {"pipelines", pipelines}, {"cases", cases}};
   if (!o.json_out.empty()) write_json(o.json_out, out);
 

@@ -124,7 +124,7 @@ std::vector<Scene> hand_scenes() {
 
 Tree build(const std::string& pipeline, const Scene& scene, unsigned threads) {
   const Pipeline p = Pipeline::parse(pipeline);
-  Executor exec(threads);
+  Executor exec(threads, /*keep_arena_size=*/true);  // 8 on 2 cores still splits work 8 ways
   return p.run(scene, make_build_input(scene), exec);
 }
 

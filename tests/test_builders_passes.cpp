@@ -71,7 +71,7 @@ const std::vector<Scene>& real_meshes() {
 }
 
 Tree build(const std::string& pipeline, const Scene& scene, unsigned threads = 2, const Scene* refit_to = nullptr) {
-  Executor exec(threads);
+  Executor exec(threads, /*keep_arena_size=*/true);
   const BuildInput in = make_build_input(scene);
   return Pipeline::parse(pipeline).run(scene, in, exec, refit_to);
 }

@@ -3,8 +3,10 @@
 #include <catch2/catch.hpp>
 
 #include <filesystem>
+#include <set>
 #include <nlohmann/json.hpp>
 
+#include "core/executor.hpp"
 #include "tests/cli_helpers.hpp"
 
 using namespace bvhlab::test;
@@ -222,4 +224,86 @@ TEST_CASE("embree_* results: the rtcBuildBVH call apart from the stage, native b
   const CmdResult s = run_cmd({"summary", d + "/embree_medium.json"});
   CHECK(s.code == 0);
   CHECK(s.out.find("Embree native (rtcCommitScene, high)") != std::string::npos);
+}
+
+TEST_CASE("experiment mistakes are refused before anything runs, naming file and field", "[experiments]") {
+  const std::string d = scratch_dir("exp_mistakes");
+  struct Case {
+    const char* text;
+    const char* says;
+  } cases[] = {
+      {R"({"scenes": ["proc:single"], "pipelines": ["median"], "threads": [100000]})", "threads[0]: expected an integer in 0..1024"},
+      {R"({"scenes": ["proc:single"], "pipelines": ["median"], "threads": [-1]})", "threads[0]"},
+      {R"({"scenes": ["proc:single"], "pipelines": ["median"], "epo": "yes"})", "epo: expected true or false"},
+      {R"({"scenes": ["proc:single"], "pipelines": ["median"], "primary_width": "wide"})", "primary_width"},
+      {R"({"scenes": ["proc:single"], "pipelines": ["median"], "runs": 2.5})", "runs"},
+      {R"({"scenes": [7], "pipelines": ["median"]})", "scenes[0]: expected a string"},
+      {R"({"scenes": ["proc:single"], "pipelines": ["median", "binned_sah+refit"]})", "only an \"animation\" gives"},
+      // A misspelled scene after a good one: refused before the good one is measured.
+      {R"({"scenes": ["proc:single", "cgal:bunnny00"], "pipelines": ["median"]})", "cgal:bunnny00"},
+      {R"({"scenes": ["proc:single", "nosuch.off"], "pipelines": ["median"]})", "nosuch.off: cannot open"},
+      {R"({"scenes": ["proc:random:n=-5"], "pipelines": ["median"]})", "proc:random:n=-5"},
+      {R"({"animation": {"scene": "proc:single", "frames": "8"}, "pipelines": ["median"]})", "animation: frames"},
+  };
+  int i = 0;
+  for (const Case& c : cases) {
+    const std::string path = write_file(d, "bad" + std::to_string(i++) + ".json", c.text);
+    const std::string out = d + "/out" + std::to_string(i);
+    const CmdResult r = run_cmd({"run", path, "--out", out});
+    INFO(c.text << "\n" << r.err);
+    CHECK(r.code == 2);
+    CHECK(r.err.find(c.says) != std::string::npos);
+    CHECK(r.err.find(path) != std::string::npos);
+    CHECK(std::count(r.err.begin(), r.err.end(), '\n') == 1);
+    CHECK_FALSE(fs::exists(out + "/runs"));  // nothing was measured
+  }
+}
+
+TEST_CASE("thread counts: 0 is all cores, more than can run are recorded as run", "[experiments]") {
+  const std::string d = scratch_dir("exp_threads");
+  const std::string path = write_file(d, "t.json", R"({"scenes": ["proc:single"], "pipelines": ["median"], "threads": [0, 1000], "runs": 1})");
+  const CmdResult r = run_cmd({"run", path, "--out", d + "/out", "--quiet"});
+  INFO(r.err);
+  REQUIRE(r.code == 0);
+  const Json all = load(d + "/out/results.json");
+  REQUIRE(all["results"].size() == 2);
+  const unsigned cores = bvhlab::Executor::default_threads();
+  CHECK(all["results"][0]["tool"]["threads"] == cores);
+  CHECK(all["results"][0]["build"]["threads"] == cores);
+  CHECK_FALSE(all["results"][0]["tool"].contains("threads_requested"));
+  CHECK(all["results"][1]["build"]["threads"] == cores);  // what ran
+  CHECK(all["results"][1]["tool"]["threads_requested"] == 1000);
+  CHECK(r.err.find("1000 threads asked, " + std::to_string(cores) + " ran") != std::string::npos);
+  // The command line: 0 accepted, beyond 1024 refused.
+  CHECK(run_cmd({"build", "proc:single", "--builder", "median", "--threads", "0", "--quiet"}).code == 0);
+  const CmdResult big = run_cmd({"build", "proc:single", "--builder", "median", "--threads", "2000"});
+  CHECK(big.code == 2);
+}
+
+TEST_CASE("scenes and animation together: plain pipelines on both, refit on the frames; another experiment's --out is refused",
+          "[experiments]") {
+  const std::string d = scratch_dir("exp_both");
+  const std::string path = write_file(d, "both.json", R"({"name": "both", "scenes": ["proc:random:n=50"],
+      "animation": {"scene": "proc:sphere:n=1", "frames": 2}, "pipelines": ["median", "median+refit"], "runs": 1, "threads": [1]})");
+  const CmdResult r = run_cmd({"run", path, "--out", d + "/out", "--quiet"});
+  INFO(r.err);
+  REQUIRE(r.code == 0);
+  const Json all = load(d + "/out/results.json");
+  std::set<std::string> scenes;
+  size_t refits = 0;
+  for (const Json& x : all["results"]) {
+    scenes.insert(x["scene"]["name"].get<std::string>());
+    if (x.contains("refit")) {
+      ++refits;
+      CHECK(x["refit"]["built_on"] == "proc:sphere:n=1");
+    }
+  }
+  CHECK(scenes.count("proc:random:n=50"));
+  CHECK(scenes.count("proc:sphere:n=1@twist=1"));
+  CHECK(refits == 3);  // frames 0, 1, 2
+  const std::string other = write_file(d, "other.json", R"({"name": "other", "scenes": ["proc:single"], "pipelines": ["median"]})");
+  const CmdResult o = run_cmd({"run", other, "--out", d + "/out"});
+  CHECK(o.code == 2);
+  CHECK(o.err.find("holds the results of experiment 'both'") != std::string::npos);
+  CHECK(run_cmd({"run", other, "--dry-run"}).out.find("1 configurations") != std::string::npos);
 }

@@ -19,6 +19,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <random>
 
 #include "builders/builder.hpp"
@@ -27,6 +28,7 @@
 #include "core/executor.hpp"
 #include "core/tree_io.hpp"
 #include "datasets/scenes.hpp"
+#include "experiments/runner.hpp"
 #include "tests/cli_helpers.hpp"
 #include "traversal/traverse.hpp"
 
@@ -319,4 +321,84 @@ TEST_CASE("fuzz: mutated tree files decode or fail with an InputError; decoded o
               (unsigned long long)rejected, total);
   CHECK(rejected > 0);
   CHECK(decoded > 0);
+}
+
+namespace {
+
+// Every value a field of an experiment file might wrongly hold.
+std::vector<Json> wrong_values() {
+  return {Json("yes"), Json(-1), Json(0), Json(1e30), Json(100000), Json(2.5), Json(true), Json(nullptr),
+          Json::array(), Json::object(), Json::array({Json::array({1})}), Json::array({-1}), Json::array({100000}),
+          Json::array({"nosuch"}), Json(18446744073709551615ull)};
+}
+
+// Calls f on every (container, key) of a JSON tree, objects by key, arrays by index.
+void each_slot(Json& j, const std::function<void(Json&)>& f) {
+  f(j);
+  if (j.is_object() || j.is_array())
+    for (auto& v : j) each_slot(v, f);
+}
+
+}  // namespace
+
+TEST_CASE("fuzz: experiment files with wrong types and out-of-range values load or fail with an InputError",
+          "[fuzz][experiments]") {
+  // Every field of every file in experiments/configs replaced by each wrong value in
+  // turn, and removed; then byte-level mutants of the text. load_experiment must give
+  // a list of configurations or an InputError: never another exception, never a crash.
+  const std::string d = test::scratch_dir("fuzz_experiments");
+  int files = 0, ok = 0, refused = 0;
+  auto try_load = [&](const std::string& text, const std::string& what) {
+    const std::string path = d + "/mutant.json";
+    std::ofstream(path) << text;
+    ++files;
+    try {
+      const Experiment e = load_experiment(path);
+      for (const RunConfig& c : e.runs) {
+        CHECK(c.threads <= kMaxThreads);
+        CHECK(c.runs >= 1);
+      }
+      ++ok;
+    } catch (const InputError& err) {
+      INFO(what << ": " << err.what());
+      CHECK(std::string(err.what()).find('\n') == std::string::npos);
+      ++refused;
+    } catch (const std::exception& err) {
+      FAIL(what << ": not an InputError: " << err.what());
+    }
+  };
+  Rng rng(2026);
+  for (const auto& entry : fs::directory_iterator(BVHLAB_SOURCE_DIR "/experiments/configs")) {
+    const std::string original = test::slurp(entry.path().string());
+    const Json base = Json::parse(original);
+    // Structured: each slot of the tree, each wrong value; each object key removed.
+    size_t slots = 0;
+    Json probe = base;
+    each_slot(probe, [&](Json&) { ++slots; });
+    for (size_t k = 1; k < slots; ++k)  // slot 0 is the whole file
+      for (const Json& bad : wrong_values()) {
+        Json m = base;
+        size_t i = 0;
+        each_slot(m, [&](Json& slot) {
+          if (i++ == k) slot = bad;
+        });
+        try_load(m.dump(), entry.path().filename().string() + " slot " + std::to_string(k) + " = " + bad.dump());
+      }
+    for (auto it = base.begin(); it != base.end(); ++it) {
+      Json m = base;
+      m.erase(it.key());
+      try_load(m.dump(), entry.path().filename().string() + " without " + it.key());
+    }
+    // Bytes: truncations and flips of the text.
+    for (int r = 0; r < 20; ++r) {
+      std::string t = original;
+      if (r % 2 == 0) t.resize(pick(rng, t.size()));
+      else t[pick(rng, t.size())] = char(pick(rng, 256));
+      try_load(t, entry.path().filename().string() + " byte mutant " + std::to_string(r));
+    }
+  }
+  INFO(files << " files: " << ok << " loaded, " << refused << " refused");
+  CHECK(files > 500);
+  CHECK(refused > 0);
+  CHECK(ok > 0);
 }

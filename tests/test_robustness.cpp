@@ -42,9 +42,9 @@ Scene scene_of(std::vector<Triangle> tris, const std::string& name = "test") {
 
 Tree build(const std::string& pipeline, const Scene& scene, unsigned threads) {
   const Pipeline p = Pipeline::parse(pipeline);
-  Executor exec(threads);
+  Executor exec(threads, /*keep_arena_size=*/true);  // 8 on 2 cores still splits work 8 ways
   // refit needs a scene to move the tree to: the same one (an identity refit), as stress does.
-  return p.run(scene, make_build_input(scene), exec, p.has_pass("refit") ? &scene : nullptr);
+  return p.run(scene, make_build_input(scene), exec, p.needs_target_scene() ? &scene : nullptr);
 }
 
 Ray ray(Vec3 org, Vec3 dir, float tmax = std::numeric_limits<float>::infinity()) {

@@ -1,0 +1,246 @@
+// Reading an experiment file (docs/experiments.md) into the list of configurations to
+// measure: every field read with a typed getter that names the file and the field,
+// every pipeline parsed and every scene resolved before anything is measured, so a
+// typo costs nothing and never fails half-way through a sweep.
+#include <filesystem>
+#include <iomanip>
+#include <set>
+#include <sstream>
+
+#include "builders/builder.hpp"
+#include "core/error.hpp"
+#include "core/executor.hpp"
+#include "datasets/scenes.hpp"
+#include "experiments/json_fields.hpp"
+#include "experiments/runner.hpp"
+#include "traversal/rays.hpp"
+
+namespace bvhlab {
+namespace fs = std::filesystem;
+namespace {
+
+std::vector<std::string> split_stages(const std::string& pipeline) {
+  std::vector<std::string> stages;
+  std::stringstream ss(pipeline);
+  std::string s;
+  while (std::getline(ss, s, '+')) stages.push_back(s);
+  return stages;
+}
+
+// Writes a sweep value into a pipeline stage: "binned_sah" + bins=4 -> "binned_sah:bins=4".
+std::string with_param(const std::string& pipeline, const std::string& key, const std::string& value,
+                       const std::string& where) {
+  std::vector<std::string> stages = split_stages(pipeline);
+  std::string k = key;
+  size_t target = 0;
+  if (const auto dot = key.find('.'); dot != std::string::npos) {
+    const std::string stage_name = key.substr(0, dot);
+    k = key.substr(dot + 1);
+    target = stages.size();
+    for (size_t i = 0; i < stages.size(); ++i)
+      if (stages[i].substr(0, stages[i].find(':')) == stage_name) {
+        target = i;
+        break;
+      }
+    if (target == stages.size())
+      throw InputError(where + ": sweep key '" + key + "' names stage '" + stage_name + "', which pipeline '" + pipeline +
+                       "' does not have");
+  }
+  std::string& st = stages[target];
+  // A key both fixed in the pipeline and swept is ambiguous: refuse it.
+  const auto colon = st.find(':');
+  if (colon != std::string::npos) {
+    std::stringstream ps(st.substr(colon + 1));
+    std::string item;
+    while (std::getline(ps, item, ','))
+      if (item.substr(0, item.find('=')) == k)
+        throw InputError(where + ": sweep key '" + key + "' is also fixed in pipeline '" + pipeline + "'");
+  }
+  st += (colon == std::string::npos ? ":" : ",") + k + "=" + value;
+  std::string out;
+  for (size_t i = 0; i < stages.size(); ++i) out += (i ? "+" : "") + stages[i];
+  return out;
+}
+
+std::string sweep_value(const Json& v, const std::string& where) {
+  if (v.is_number_integer()) return std::to_string(v.get<long long>());
+  if (v.is_number_float()) {
+    std::ostringstream os;
+    os << std::setprecision(9) << v.get<double>();
+    return os.str();
+  }
+  if (v.is_string()) return v.get<std::string>();
+  throw InputError(where + ": sweep values must be numbers or strings, got " + v.dump());
+}
+
+// Parses `text`, naming `where` in the message of a bad pipeline.
+Pipeline parse_at(const std::string& text, const std::string& where) {
+  try {
+    return Pipeline::parse(text);
+  } catch (const InputError& err) {
+    throw InputError(where + ": " + err.what());
+  }
+}
+
+// {"pipeline": "...", "sweep": {"key": [values], ...}}: the cross product of the values.
+std::vector<std::string> expand_sweep(const Json& item, const std::string& where) {
+  const JsonFields f(item, where);
+  f.only({"pipeline", "sweep"});
+  if (!f.has("pipeline")) throw InputError(where + ": 'pipeline' (a string) is missing");
+  std::vector<std::string> expanded{f.text("pipeline", "")};
+  if (!f.has("sweep")) return expanded;
+  const Json& sw = f.at("sweep");
+  if (!sw.is_object() || sw.empty()) throw InputError(where + ".sweep: expected an object of key: [values]");
+  for (auto it = sw.begin(); it != sw.end(); ++it) {
+    const std::string w = where + ".sweep." + it.key();
+    if (!it.value().is_array() || it.value().empty()) throw InputError(w + ": expected a non-empty list of values");
+    std::vector<std::string> next;
+    for (const std::string& base : expanded)
+      for (const Json& v : it.value()) {
+        next.push_back(with_param(base, it.key(), sweep_value(v, w), w));
+        parse_at(next.back(), w);  // name the sweep key that brought a bad value
+      }
+    expanded = std::move(next);
+  }
+  return expanded;
+}
+
+// Pipelines: strings, or sweeps; each parsed, so every key and range is checked now.
+std::vector<std::string> read_pipelines(const JsonFields& f) {
+  const Json& pl = f.at("pipelines");
+  if (!pl.is_array() || pl.empty()) throw InputError(f.where("pipelines") + ": expected a non-empty list");
+  std::vector<std::string> out;
+  for (size_t p = 0; p < pl.size(); ++p) {
+    const std::string where = f.where("pipelines[" + std::to_string(p) + "]");
+    std::vector<std::string> expanded;
+    if (pl[p].is_string()) expanded.push_back(pl[p].get<std::string>());
+    else if (pl[p].is_object()) expanded = expand_sweep(pl[p], where);
+    else throw InputError(where + ": expected a pipeline string or {\"pipeline\": ..., \"sweep\": {...}}");
+    for (const auto& s : expanded) {
+      parse_at(s, where);
+      out.push_back(s);
+    }
+  }
+  return out;
+}
+
+// Everything a configuration shares but scene, pipeline and thread count.
+RunConfig read_common(const JsonFields& f) {
+  RunConfig base;
+  // `runs` may be written as a one-element list, as other fields are lists.
+  base.runs = unsigned(f.has("runs") && f.at("runs").is_array() ? f.integers("runs", 1, 1000).at(0)
+                                                                : f.integer("runs", 3, 1, 1000));
+  if (f.has("rays")) {
+    base.rays = f.texts("rays");
+    for (const auto& r : base.rays) {
+      const auto& valid = ray_set_names();
+      if (std::find(valid.begin(), valid.end(), r) == valid.end()) {
+        std::string list;
+        for (const auto& v : valid) list += (list.empty() ? "" : ", ") + v;
+        throw InputError(f.where("rays") + ": unknown ray set '" + r + "'; valid: " + list);
+      }
+    }
+  }
+  base.width = unsigned(f.integer("primary_width", 256, 1, 8192));
+  base.epo = f.flag("epo", false);
+  base.embree_native = f.flag("embree_native", false);
+  return base;
+}
+
+struct SceneFrame {
+  std::string scene;     // the scene a tree is built on
+  std::string refit_to;  // animation frames: the frame a refit pipeline moves the tree to
+};
+
+// "animation": {"scene", "deform", "frames", "amplitude"}: frames 0..frames of a deformation.
+std::vector<SceneFrame> read_animation(const JsonFields& top) {
+  const JsonFields a(top.at("animation"), top.where("animation"));
+  a.only({"scene", "deform", "frames", "amplitude"});
+  if (!a.has("scene")) throw InputError(top.where("animation") + ": 'scene' (a string) is missing");
+  const std::string scene = a.text("scene", "");
+  const std::string deform = a.text("deform", "twist");
+  if (deform != "twist" && deform != "wave") throw InputError(a.where("deform") + ": expected twist or wave");
+  const auto frames = a.integer("frames", 8, 1, 1000);
+  const double amp = a.number("amplitude", 1.0, -1e6, 1e6);
+  std::vector<SceneFrame> out;
+  for (long long k = 0; k <= frames; ++k) {
+    std::ostringstream frame;
+    frame << scene << "@" << deform << "=" << std::setprecision(6) << amp * double(k) / double(frames);
+    out.push_back({scene, frame.str()});
+  }
+  return out;
+}
+
+}  // namespace
+
+Experiment load_experiment(const std::string& path, const std::vector<std::string>& scenes_override) {
+  const Json j = read_json_file(path);
+  if (!j.is_object()) throw InputError(path + ": an experiment is a JSON object");
+  const JsonFields f(j, path);
+  f.only({"name", "description", "scenes", "pipelines", "threads", "rays", "runs", "primary_width", "epo",
+          "embree_native", "animation"});
+  Experiment e;
+  e.path = path;
+  e.name = f.text("name", fs::path(path).stem().string());
+  f.text("description", "");
+  if (!f.has("scenes") && !f.has("animation") && scenes_override.empty())
+    throw InputError(path + ": 'scenes' is missing");
+  if (!f.has("pipelines")) throw InputError(path + ": 'pipelines' is missing");
+
+  const RunConfig base = read_common(f);
+  std::vector<unsigned> threads = {0};
+  if (f.has("threads")) {
+    threads.clear();
+    for (long long t : f.integers("threads", 0, kMaxThreads)) threads.push_back(unsigned(t));
+  }
+  const std::vector<std::string> pipelines = read_pipelines(f);
+
+  std::vector<SceneFrame> frames;
+  const std::vector<std::string> scenes = !scenes_override.empty() ? scenes_override
+                                          : f.has("scenes")        ? f.texts("scenes")
+                                                                   : std::vector<std::string>{};
+  for (const auto& s : scenes) frames.push_back({s, ""});
+  const bool animated = f.has("animation");
+  if (animated) {
+    const auto anim = read_animation(f);
+    frames.insert(frames.end(), anim.begin(), anim.end());
+  }
+  for (size_t p = 0; p < pipelines.size(); ++p)
+    if (!animated && Pipeline::parse(pipelines[p]).needs_target_scene())
+      throw InputError(path + ": pipeline '" + pipelines[p] +
+                       "' moves its tree to another scene (refit), which only an \"animation\" gives; "
+                       "it would never run");
+
+  // Every scene resolved now (syntax, file, mesh name, parameters), loaded later.
+  std::set<std::string> resolved;
+  for (const SceneFrame& sf : frames)
+    for (const std::string& s : {sf.scene, sf.refit_to})
+      if (!s.empty() && resolved.insert(s).second) {
+        try {
+          resolve_scene(s);
+        } catch (const InputError& err) {
+          throw InputError(path + ": " + err.what());
+        }
+      }
+
+  for (const SceneFrame& sf : frames)
+    for (const auto& p : pipelines)
+      for (unsigned t : threads) {
+        const bool refit = Pipeline::parse(p).needs_target_scene();
+        // Animation frames: refit pipelines move the frame-0 tree to each frame, the
+        // others are rebuilt on the frame itself (the baseline the refit is judged by);
+        // plain scenes are built by every pipeline that needs no target.
+        if (refit && sf.refit_to.empty()) continue;
+        RunConfig c = base;
+        c.scene = refit || sf.refit_to.empty() ? sf.scene : sf.refit_to;
+        c.refit_to = refit ? sf.refit_to : "";
+        c.pipeline = p;
+        c.threads = t;
+        c.index = e.runs.size();
+        e.runs.push_back(c);
+      }
+  if (e.runs.empty()) throw InputError(path + ": the experiment expands to no runs");
+  return e;
+}
+
+}  // namespace bvhlab
