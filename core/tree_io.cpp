@@ -2,6 +2,7 @@
 
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <unistd.h>
@@ -148,6 +149,8 @@ void write_tree(const std::string& path, const Tree& tree, uint32_t triangle_cou
 }
 
 TreeFile read_tree(const std::string& path) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) throw InputError(path + ": is a directory, not a tree file");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path + ": cannot open tree file");
   std::ostringstream ss;

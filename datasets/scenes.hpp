@@ -23,6 +23,10 @@ Scene load_mesh_file(const std::string& path);
 // scene before the first measurement.
 void resolve_scene(const std::string& arg);
 
+// Writes every triangle of `scene` (excluded ones too, as nan/inf) to `path` (.off or
+// .obj) as a soup in bvhlab's order: loading the file gives the same scene hash.
+void export_scene(const Scene& scene, const std::string& path);
+
 struct SceneDescription {
   std::string name;     // e.g. "cgal:bunny00" or "proc:grid"
   std::string summary;  // what it is, parameters and defaults

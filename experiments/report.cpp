@@ -2,6 +2,7 @@
 
 #include <sys/resource.h>
 
+#include <filesystem>
 #include <fstream>
 #include <mutex>
 #include <set>
@@ -74,6 +75,12 @@ Json scene_json(const Scene& scene) {
 }
 
 Json read_json_file(const std::string& path) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec))
+    throw InputError(path + ": is a directory, not a JSON file" +
+                     (std::filesystem::exists(std::filesystem::path(path) / "results.json", ec)
+                          ? " (did you mean " + (std::filesystem::path(path) / "results.json").string() + "?)"
+                          : std::string()));
   std::ifstream in(path);
   if (!in) throw InputError(path + ": cannot open");
   std::stringstream ss;

@@ -59,8 +59,13 @@ void parse_shard(const std::string& text, unsigned& shard, unsigned& shards) {
 
 namespace {
 
-void write_results(const std::string& dir, const std::string& name, const std::string& shard, Json results) {
-  Json out{{"schema", kResultsSchema}, {"experiment", name}, {"shard", shard}, {"results", std::move(results)}};
+// `configurations`: how many the whole experiment has, so that a shard's file, or a
+// merge of some shards, says plainly what it covers.
+void write_results(const std::string& dir, const std::string& name, const std::string& shard, size_t configurations,
+                   Json results) {
+  const size_t n = results.size();
+  Json out{{"schema", kResultsSchema}, {"experiment", name},   {"shard", shard},
+           {"configurations", configurations}, {"complete", n == configurations}, {"results", std::move(results)}};
   write_json((fs::path(dir) / "results.json").string(), out);
 }
 
@@ -180,7 +185,7 @@ int cmd_run(const std::string& experiment_path, const RunnerOptions& o) {
     measured_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   }
   if (progress) std::cerr << "\r\033[K";
-  write_results(o.out_dir, e.name, std::to_string(o.shard) + "/" + std::to_string(o.shards), results);
+  write_results(o.out_dir, e.name, std::to_string(o.shard) + "/" + std::to_string(o.shards), e.runs.size(), results);
   if (!o.quiet) {
     print_summary(results, std::cout);
     std::cout << "\n" << results.size() << " results (" << measured << " measured now, " << results.size() - measured
@@ -194,6 +199,8 @@ int cmd_merge(const std::vector<std::string>& dirs, const std::string& out_dir) 
   std::map<size_t, Json> by_index;
   std::map<std::string, size_t> seen;
   std::string name;
+  size_t configurations = 0;
+  std::vector<std::string> shards;
   for (const auto& d : dirs) {
     const std::string path = (fs::path(d) / "results.json").string();
     const Json j = read_json_file(path);
@@ -201,6 +208,8 @@ int cmd_merge(const std::vector<std::string>& dirs, const std::string& out_dir) 
     const std::string n = j.value("experiment", "");
     if (!name.empty() && n != name) throw InputError(path + ": experiment '" + n + "' differs from '" + name + "'");
     name = n;
+    configurations = std::max<size_t>(configurations, j.value("configurations", size_t(0)));
+    shards.push_back(j.value("shard", "?"));
     for (const Json& r : j["results"]) {
       if (!r.contains("experiment")) throw InputError(path + ": a result without its experiment index");
       const size_t idx = r["experiment"]["index"].get<size_t>();
@@ -215,9 +224,17 @@ int cmd_merge(const std::vector<std::string>& dirs, const std::string& out_dir) 
   std::error_code ec;
   fs::create_directories(out_dir, ec);
   if (ec) throw InputError(out_dir + ": cannot create output directory (" + ec.message() + ")");
-  write_results(out_dir, name, "merged", results);
-  std::cout << "merged " << results.size() << " results from " << dirs.size() << " directories into "
-            << (fs::path(out_dir) / "results.json").string() << "\n";
+  const size_t merged = results.size();
+  if (configurations == 0) configurations = merged;  // files written before the count was
+  write_results(out_dir, name, "merged", configurations, results);
+  std::cout << "merged " << merged << " of the experiment's " << configurations << " configurations from "
+            << dirs.size() << " directories into " << (fs::path(out_dir) / "results.json").string() << "\n";
+  if (merged < configurations) {
+    std::string list;
+    for (const auto& s : shards) list += (list.empty() ? "" : ", ") + s;
+    std::cerr << "bvhlab: warning: " << configurations - merged << " configuration(s) of '" << name
+              << "' are in none of the directories (shards given: " << list << "); results.json says complete: false\n";
+  }
   return 0;
 }
 

@@ -1,0 +1,37 @@
+// `bvhlab eval SCENE --tree FILE`: SAH, EPO, statistics, ray sets against a reference.
+#include <memory>
+
+#include "experiments/cli/common.hpp"
+#include "experiments/commands.hpp"
+#include "traversal/exact.hpp"
+
+namespace bvhlab::cli {
+
+void add_eval(Commands& c) {
+  Command& cmd = c.add("eval", "measure a tree: SAH, EPO, statistics, ray sets against a reference");
+  auto o = std::make_shared<EvalCliOptions>();
+  CLI::App* a = cmd.app;
+  a->add_option("SCENE", o->scene, "scene argument (bvhlab scenes)")->required();
+  a->add_option("--tree", o->tree_in, "tree file (.bvh)")->required();
+  a->add_option("--rays", o->rays, "comma-separated ray sets: primary,shadow,diffuse,ao,random");
+  add_threads(a, o->threads);
+  add_json(a, o->json_out);
+  a->add_option("--width", o->width, "primary rays per row (and column)")->check(CLI::Range(1, 8192));
+  a->add_option("--ct", o->ct, "SAH cost of an inner node (default 1)")->check(CLI::Range(0.0f, 1e6f));
+  a->add_option("--ci", o->ci, "SAH cost of a triangle test (default 1)")->check(CLI::Range(1e-6f, 1e6f));
+  a->add_flag("--epo", o->epo, "also compute EPO (slow on large scenes)");
+  a->add_flag("--no-embree", o->no_embree, "skip the embree_native baseline");
+  a->add_option("--debug-out", o->debug_out, "write every disagreement with the reference here");
+  a->add_option("--exact-rays", o->exact_rays,
+                "rays per set checked against the exact (CGAL) closest hit, evenly strided; 0: none (default " +
+                    std::to_string(kDefaultExactSample) + ")")
+      ->check(CLI::Range(0u, 1u << 24));
+  add_quiet(a, o->quiet);
+  cmd.run = [o] {
+    check_output_file(o->json_out, "--json");
+    check_output_file(o->debug_out, "--debug-out", false);
+    return cmd_eval(*o);
+  };
+}
+
+}  // namespace bvhlab::cli

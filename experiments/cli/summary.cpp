@@ -1,0 +1,21 @@
+// `bvhlab summary RESULTS`: the plain-text (or Markdown) table of results.
+#include <memory>
+
+#include "experiments/cli/common.hpp"
+#include "experiments/summary.hpp"
+
+namespace bvhlab::cli {
+
+void add_summary(Commands& c) {
+  Command& cmd = c.add("summary", "the plain-text table of a results.json (or of one build/eval --json result)");
+  struct Opts {
+    std::string in;
+    bool markdown = false;
+  };
+  auto o = std::make_shared<Opts>();
+  cmd.app->add_option("RESULTS", o->in, "DIR/results.json, or one result of build/eval --json")->required();
+  cmd.app->add_flag("--markdown", o->markdown, "a Markdown table (one Mrays/s column per ray set)");
+  cmd.run = [o] { return cmd_summary(o->in, o->markdown); };
+}
+
+}  // namespace bvhlab::cli

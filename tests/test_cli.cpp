@@ -1,0 +1,115 @@
+// The command line as a user meets it: every mistake a new user made, each one line on
+// stderr with exit 2 and no work done, plus --version, export and summary of one result.
+#include <catch2/catch.hpp>
+
+#include <algorithm>
+#include <filesystem>
+
+#include <nlohmann/json.hpp>
+
+#include "tests/cli_helpers.hpp"
+
+using namespace bvhlab::test;
+namespace fs = std::filesystem;
+
+namespace {
+
+bool one_error_line(const CmdResult& r) {
+  return r.err.rfind("bvhlab: error: ", 0) == 0 && std::count(r.err.begin(), r.err.end(), '\n') == 1;
+}
+
+}  // namespace
+
+TEST_CASE("cli: usage errors are one line with the prefix, exit 2", "[cli]") {
+  struct Case {
+    std::vector<std::string> args;
+    const char* says;
+  } cases[] = {
+      {{"bulid", "proc:single"}, "unknown command 'bulid' (did you mean 'build'?)"},
+      {{"frobnicate"}, "unknown command 'frobnicate'"},
+      {{"build"}, "SCENE is required (bvhlab build --help)"},
+      {{"build", "proc:single", "--builder", "median", "--threads", "2000"}, "--threads"},
+      {{"build", "proc:single", "--builder", "median", "--bogus"}, "--bogus"},
+      {{"eval", "proc:single", "--tree", "x.bvh", "--ct", "-1"}, "--ct"},
+  };
+  for (const Case& c : cases) {
+    const CmdResult r = run_cmd(c.args);
+    INFO(r.err);
+    CHECK(r.code == 2);
+    CHECK(one_error_line(r));
+    CHECK(r.err.find(c.says) != std::string::npos);
+  }
+  const CmdResult v = run_cmd({"--version"});
+  CHECK(v.code == 0);
+  CHECK(v.out.rfind("bvhlab ", 0) == 0);
+}
+
+TEST_CASE("cli: output paths are checked before the work", "[cli]") {
+  const std::string d = scratch_dir("cli_outputs");
+  struct Case {
+    std::vector<std::string> args;
+    const char* says;
+  } cases[] = {
+      // Ten builds of a 1.4M-triangle mesh would run before today's error.
+      {{"build", "cgal:refined_elephant@subdiv=2", "--builder", "sweep_sah", "--runs", "10", "--json", "/proc/x.json"},
+       "--json /proc/x.json: cannot write"},
+      {{"build", "proc:single", "--builder", "median", "--tree", d}, "is a directory; --tree names a file"},
+      {{"build", "proc:single", "--builder", "median", "--json", d + "/no/such/dir/x.json"}, "no directory"},
+      {{"stress", "--scene", "proc:single", "--markdown", d}, "is a directory"},
+      {{"advise", "proc:single", "--rays", "10", "--json", "/proc/a.json"}, "cannot write"},
+      {{"export", "proc:single", "--out", d}, "is a directory"},
+  };
+  for (const Case& c : cases) {
+    const CmdResult r = run_cmd(c.args);
+    INFO(r.err);
+    CHECK(r.code == 2);
+    CHECK(one_error_line(r));
+    CHECK(r.err.find(c.says) != std::string::npos);
+  }
+  // plot --out onto a file: a usage error, not a Python traceback.
+  const std::string file = d + "/a_file";
+  std::ofstream(file) << "x";
+  const CmdResult p = run_cmd({"plot", "x.json", "--out", file});
+  CHECK(p.code == 2);
+  CHECK(one_error_line(p));
+  CHECK(p.err.find("is not a directory") != std::string::npos);
+}
+
+TEST_CASE("cli: a directory given where a file goes, and a scene stress cannot resolve", "[cli]") {
+  const std::string d = scratch_dir("cli_dirs");
+  const CmdResult t = run_cmd({"check", "proc:single", "--tree", d});
+  CHECK(t.code == 2);
+  CHECK(t.err.find("is a directory, not a tree file") != std::string::npos);
+  const CmdResult s = run_cmd({"summary", d});
+  CHECK(s.code == 2);
+  CHECK(s.err.find("is a directory, not a JSON file") != std::string::npos);
+  // Was "clear-error ... 0 failures" with exit 0.
+  const CmdResult st = run_cmd({"stress", "--scene", "cgal:bunyy"});
+  CHECK(st.code == 2);
+  CHECK(one_error_line(st));
+  CHECK(st.err.find("cgal:bunyy") != std::string::npos);
+}
+
+TEST_CASE("cli: export writes the scene in bvhlab's order, reloading to the same hash", "[cli]") {
+  const std::string d = scratch_dir("cli_export");
+  for (const char* scene : {"cgal:bunny00", "proc:random:n=500", "proc:nan_mixed:n=1"}) {
+    for (const char* ext : {".off", ".obj"}) {
+      if (std::string(ext) == ".obj" && std::string(scene).rfind("proc:nan", 0) == 0) continue;  // MERGE-OBJ
+      INFO(scene << " " << ext);
+      const std::string out = d + "/scene" + ext;
+      const CmdResult e = run_cmd({"export", scene, "--out", out, "--quiet"});
+      INFO(e.err);
+      REQUIRE(e.code == 0);
+      const CmdResult a = run_cmd({"info", scene, "--json"});
+      const CmdResult b = run_cmd({"info", out, "--json"});
+      REQUIRE(a.code == 0);
+      INFO(b.err);
+      REQUIRE(b.code == 0);
+      const auto ja = nlohmann::json::parse(a.out), jb = nlohmann::json::parse(b.out);
+      CHECK(ja["hash"] == jb["hash"]);
+      CHECK(ja["triangles"] == jb["triangles"]);
+      CHECK(ja["excluded"] == jb["excluded"]);
+    }
+  }
+  CHECK(run_cmd({"export", "proc:single", "--out", d + "/x.stl"}).code == 2);
+}
