@@ -131,6 +131,9 @@ int cli_main(int argc, char** argv) {
   eval->add_option("--threads", eo.threads, "threads (default: all cores)")->check(CLI::Range(1, 1024));
   eval->add_option("--json", eo.json_out, "write the result JSON here ('-' = stdout)");
   eval->add_option("--width", eo.width, "primary rays per row (and column)")->check(CLI::Range(1, 8192));
+  eval->add_option("--camera", eo.camera,
+                   "primary camera: framed (the scene box fills the image; default) or legacy (the 45 deg view of "
+                   "results before it)");
   eval->add_option("--ct", eo.ct, "SAH cost of an inner node (default 1)");
   eval->add_option("--ci", eo.ci, "SAH cost of a triangle test (default 1)");
   eval->add_flag("--epo", eo.epo, "also compute EPO (slow on large scenes)");

@@ -57,6 +57,29 @@ void print_line(const Json& j, std::ostream& os) {
 
 Json timing_json(const Timing& t) { return Json{{"median", t.median_ms}, {"min", t.min_ms}, {"max", t.max_ms}}; }
 
+Json optional_json(const std::optional<double>& x) { return x ? Json(*x) : Json(nullptr); }
+
+Json vec3_json(Vec3 v) { return Json::array({v.x, v.y, v.z}); }
+
+// Everything that decides the primary rays (traversal/rays.hpp has the formula).
+Json camera_json(const std::optional<Camera>& c) {
+  if (!c) return nullptr;
+  return Json{{"name", to_string(c->kind)},
+              {"eye", vec3_json(c->eye)},
+              {"look_at", vec3_json(c->look_at)},
+              {"forward", vec3_json(c->forward)},
+              {"right", vec3_json(c->right)},
+              {"up", vec3_json(c->up)},
+              {"fov_deg", Json::array({camera_fov_x_deg(*c), camera_fov_y_deg(*c)})},
+              {"image_plane",
+               {{"distance", 1.0},
+                {"center", Json::array({c->shift_x, c->shift_y})},
+                {"half_width", double(c->tan_half_fov_y) * double(c->aspect)},
+                {"half_height", c->tan_half_fov_y}}},
+              {"width", c->width},
+              {"height", c->height}};
+}
+
 Json embree_native_json(const EmbreeNativeEval& e, unsigned threads) {
   Json j{{"quality", e.quality}, {"threads", threads}};
   if (e.build.median_ms > 0.0) {
@@ -67,9 +90,11 @@ Json embree_native_json(const EmbreeNativeEval& e, unsigned threads) {
     Json er = Json::object();
     for (const EmbreeSetEval& s : e.rays)
       er[s.name] = {{"count", s.count},
+                    {"refused", s.refused},
+                    {"partly_refused", s.partly_refused()},
                     {"hits", s.hits},
-                    {"mrays_per_s", s.mrays_per_s},
-                    {"mrays_per_s_all_threads", s.mrays_per_s_all_threads},
+                    {"mrays_per_s", optional_json(s.mrays_per_s)},
+                    {"mrays_per_s_all_threads", optional_json(s.mrays_per_s_all_threads)},
                     {"time_ms_single", timing_json(s.time_single)},
                     {"time_ms_all_threads", timing_json(s.time_all_threads)}};
     j["rays"] = std::move(er);
@@ -96,6 +121,7 @@ void add_evaluation(Json& j, const Scene& scene, const Tree& tree, const EvalSpe
   if (spec.rays.empty()) return;
   EvalOptions eo;
   eo.rays.width = eo.rays.height = spec.width;
+  eo.rays.camera = spec.camera;
   eo.threads = threads;
   eo.embree_native = spec.embree_native;
   if (j.contains("embree_native")) eo.embree_build_runs = 0;  // measure() timed them
@@ -110,15 +136,19 @@ void add_evaluation(Json& j, const Scene& scene, const Tree& tree, const EvalSpe
                     {"node_tests", {{"mean", s.node_tests.mean}, {"p99", s.node_tests.p99}, {"max", s.node_tests.max}}},
                     {"tri_tests", {{"mean", s.tri_tests.mean}, {"p99", s.tri_tests.p99}, {"max", s.tri_tests.max}}},
                     {"hits", s.hits},
+                    {"hit_fraction", optional_json(s.hit_fraction)},
                     {"agree_with_reference", s.agree_with_reference},
                     {"ties", s.ties},
                     {"reference", s.reference_kind},
+                    {"reference_refused", s.reference_refused},
                     {"disagreements", s.disagreements.size()},
                     {"time_ms", s.time_ms},
                     {"time_ms_single", timing_json(s.time_single)},
                     {"time_ms_all_threads", timing_json(s.time_all_threads)},
                     {"mrays_per_s", s.mrays_per_s},
                     {"mrays_per_s_all_threads", s.mrays_per_s_all_threads}};
+    if (ray_set_uses_camera(s.name)) rays[s.name]["camera"] = camera_json(r.camera);
+    if (s.name == "shadow" || s.name == "diffuse" || s.name == "ao") rays[s.name]["seeds_refused"] = s.seeds_refused;
     // Brute force uses our own intersection test, so any difference is a traversal bug;
     // Embree's robust mode computes t differently and can differ past the 1e-5 tolerance
     // on grazing triangles: reported, but not a failed run.
@@ -319,6 +349,7 @@ namespace bvhlab {
 
 int cmd_eval(const EvalCliOptions& o) {
   const std::vector<std::string> sets = split_list(o.rays);
+  const CameraKind camera = parse_camera(o.camera);  // before the scene: a typo costs nothing
   const Scene scene = load_scene(o.scene, o.quiet);
   const TreeFile f = read_tree(o.tree_in);
   expect_tree_matches(f, scene, o.tree_in);
@@ -347,6 +378,7 @@ int cmd_eval(const EvalCliOptions& o) {
   }
   EvalSpec spec{sets, o.width, o.epo, !o.no_embree, o.debug_out};
   spec.exact_rays = o.exact_rays;
+  spec.camera = camera;
   add_evaluation(j, scene, f.tree, spec, exec.threads(), o.ct, o.ci);
   j["build"]["peak_rss_bytes"] = peak_rss_bytes();
   if (!o.json_out.empty()) write_json(o.json_out, j);
@@ -363,8 +395,17 @@ int cmd_eval(const EvalCliOptions& o) {
                   << "  tris/ray " << std::setw(6) << s["tri_tests"]["mean"].get<double>() << "  agree "
                   << std::setprecision(6) << s["agree_with_reference"].get<double>() << " (" << s["reference"].get<std::string>()
                   << ")  " << std::setprecision(2) << s["mrays_per_s"].get<double>() << " Mrays/s";
-        if (j.contains("embree_native") && j["embree_native"]["rays"].contains(name))
-          std::cout << "  embree " << j["embree_native"]["rays"][name]["mrays_per_s"].get<double>() << " Mrays/s";
+        if (j.contains("embree_native") && j["embree_native"]["rays"].contains(name)) {
+          const Json& e = j["embree_native"]["rays"][name];
+          if (e["mrays_per_s"].is_null())
+            std::cout << "  embree refused every ray";
+          else
+            std::cout << "  embree " << e["mrays_per_s"].get<double>() << " Mrays/s"
+                      << (e["partly_refused"].get<bool>()
+                              ? " (of the " + std::to_string(s["count"].get<uint64_t>() - e["refused"].get<uint64_t>()) +
+                                    " rays it traced; it refused " + std::to_string(e["refused"].get<uint64_t>()) + ")"
+                              : "");
+        }
         std::cout << "\n";
       }
   }

@@ -10,6 +10,7 @@
 #include "core/tree.hpp"
 #include "experiments/report.hpp"
 #include "traversal/exact.hpp"
+#include "traversal/rays.hpp"
 
 namespace bvhlab {
 
@@ -27,6 +28,7 @@ struct EvalSpec {
   bool embree_native = false;     // Embree's own BVH on the same rays, beside ours
   std::string debug_out;          // where to list disagreements with the reference
   uint32_t exact_rays = kDefaultExactSample;  // rays per set checked exactly (traversal/exact.hpp); 0: none
+  CameraKind camera = CameraKind::Framed;     // the primary camera (traversal/rays.hpp)
 };
 
 struct MeasureSpec {
@@ -85,6 +87,7 @@ struct EvalCliOptions {
   std::string json_out;
   std::string debug_out;
   uint32_t exact_rays = kDefaultExactSample;
+  std::string camera = "framed";  // parsed by parse_camera (traversal/rays.hpp)
   bool quiet = false;
 };
 

@@ -21,6 +21,9 @@ ImageDiff image_diff(const Scene& full, const Scene& lod, uint32_t width, double
   if (box.is_empty()) return d;
   RaySetOptions opt;
   opt.width = opt.height = width;
+  // The camera image_diff has always used (docs/lod-and-advise.md), so fractions stay
+  // comparable with earlier reports.
+  opt.camera = CameraKind::Legacy;
   const RaySet primary = make_primary(box, opt);
   const Vec3 e = box.extent();
   const double tol = tolerance_rel * std::sqrt(double(e.x) * e.x + double(e.y) * e.y + double(e.z) * e.z);

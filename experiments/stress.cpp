@@ -65,6 +65,7 @@ void run_case(int fd, const std::string& scene_arg, const std::string& pipeline_
     say({{"phase", "trace"}});
     RaySetOptions ro;
     ro.width = ro.height = kStressWidth;
+    ro.camera = CameraKind::Legacy;  // the rays stress has always traced
     const Aabb b = scene.bounds();
     std::vector<Ray> rays;
     if (!b.is_empty()) {

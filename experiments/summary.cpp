@@ -102,8 +102,11 @@ void print_summary(const Json& results, std::ostream& os, bool markdown) {
              << "  tris/ray " << fixed(s["tri_tests"]["mean"].get<double>(), 1) << "  Mrays/s "
              << fixed(s["mrays_per_s"].get<double>(), 2) << " (1 thread), "
              << fixed(s.value("mrays_per_s_all_threads", 0.0), 2) << " (all)";
-        if (r.contains("embree_native") && r["embree_native"].contains("rays") && r["embree_native"]["rays"].contains(set))
-          line << "  Embree native " << fixed(r["embree_native"]["rays"][set]["mrays_per_s"].get<double>(), 2);
+        if (r.contains("embree_native") && r["embree_native"].contains("rays") && r["embree_native"]["rays"].contains(set)) {
+          // null: Embree refused every ray of the set (coordinates beyond its range)
+          const Json& e = r["embree_native"]["rays"][set]["mrays_per_s"];
+          line << "  Embree native " << (e.is_null() ? "refused every ray" : fixed(e.get<double>(), 2));
+        }
         row.sub.push_back(line.str());
       }
     rows.push_back(std::move(row));

@@ -2,7 +2,7 @@
 // scales, the robust box test on zero direction components, closest-hit and any-hit
 // traversal against brute force on hand-made scenes and trees (and on every
 // registered builder over the shared scenes), counter consistency, ray sets, the
-// Embree native scene and evaluate().
+// Embree native scene and evaluate(), the primary cameras, and the rays Embree refuses.
 #include <catch2/catch.hpp>
 
 #include <cmath>
@@ -21,6 +21,8 @@
 #include "traversal/rays.hpp"
 #include "traversal/reference.hpp"
 #include "traversal/traverse.hpp"
+#include "cli_helpers.hpp"
+#include "experiments/report.hpp"
 #include "test_trees.hpp"
 
 using namespace bvhlab;
@@ -737,4 +739,291 @@ TEST_CASE("evaluate on the robustness corpus: brute force agrees on every ray, a
       }
     }
   }
+}
+
+namespace {
+
+// FNV-1a of the rays' bytes (Ray is 8 floats, no padding): a bit-for-bit fingerprint.
+uint64_t rays_hash(const std::vector<Ray>& rays) {
+  static_assert(sizeof(Ray) == 8 * sizeof(float));
+  std::string bytes(rays.size() * sizeof(Ray), '\0');
+  std::memcpy(bytes.data(), rays.data(), bytes.size());
+  return fnv1a64(bytes);
+}
+
+struct Window {
+  double x0, x1, y0, y1;
+};
+
+// Where the box's corners and the rays land on the camera's unit image plane, computed
+// here from the camera's basis, independently of make_camera.
+Window corner_window(const Camera& c, const Aabb& b) {
+  Window w{1e300, -1e300, 1e300, -1e300};
+  for (int k = 0; k < 8; ++k) {
+    const Vec3 p{k & 1 ? b.max.x : b.min.x, k & 2 ? b.max.y : b.min.y, k & 4 ? b.max.z : b.min.z};
+    const double dx = double(p.x) - c.eye.x, dy = double(p.y) - c.eye.y, dz = double(p.z) - c.eye.z;
+    const double z = dx * c.forward.x + dy * c.forward.y + dz * c.forward.z;
+    REQUIRE(z > 0.0);
+    const double x = (dx * c.right.x + dy * c.right.y + dz * c.right.z) / z;
+    const double y = (dx * c.up.x + dy * c.up.y + dz * c.up.z) / z;
+    w = {std::min(w.x0, x), std::max(w.x1, x), std::min(w.y0, y), std::max(w.y1, y)};
+  }
+  return w;
+}
+
+Window ray_window(const Camera& c, const std::vector<Ray>& rays) {
+  Window w{1e300, -1e300, 1e300, -1e300};
+  for (const Ray& r : rays) {
+    const double z = double(r.dir.x) * c.forward.x + double(r.dir.y) * c.forward.y + double(r.dir.z) * c.forward.z;
+    const double x = (double(r.dir.x) * c.right.x + double(r.dir.y) * c.right.y + double(r.dir.z) * c.right.z) / z;
+    const double y = (double(r.dir.x) * c.up.x + double(r.dir.y) * c.up.y + double(r.dir.z) * c.up.z) / z;
+    w = {std::min(w.x0, x), std::max(w.x1, x), std::min(w.y0, y), std::max(w.y1, y)};
+  }
+  return w;
+}
+
+// Slab test in double: does the ray's line from org forward cross the box?
+bool crosses_box(const Ray& r, const Aabb& b) {
+  double t0 = 0.0, t1 = 1e300;
+  const double o[3] = {r.org.x, r.org.y, r.org.z}, d[3] = {r.dir.x, r.dir.y, r.dir.z};
+  const double lo[3] = {b.min.x, b.min.y, b.min.z}, hi[3] = {b.max.x, b.max.y, b.max.z};
+  for (int a = 0; a < 3; ++a) {
+    const double ta = (lo[a] - o[a]) / d[a], tb = (hi[a] - o[a]) / d[a];
+    t0 = std::max(t0, std::min(ta, tb));
+    t1 = std::min(t1, std::max(ta, tb));
+  }
+  return t0 <= t1;
+}
+
+double hit_fraction(const Scene& s, const std::vector<Ray>& rays) {
+  const EmbreeScene es(s);
+  std::vector<Hit> hits(rays.size());
+  es.trace(rays, Query::ClosestHit, hits);
+  return double(std::count_if(hits.begin(), hits.end(), [](const Hit& h) { return h.hit(); })) / double(rays.size());
+}
+
+}  // namespace
+
+TEST_CASE("primary camera: the framed one fills the image with the box and the legacy one is bit-identical", "[traversal][camera]") {
+  const Scene s = load_scene("cgal:bunny00", true);
+  const Aabb b = s.bounds();
+  RaySetOptions opt;  // 256 x 256, framed by default
+  REQUIRE(opt.camera == CameraKind::Framed);
+
+  // Legacy: the rays of the results before the framed camera, bit for bit (fingerprints
+  // taken from the code of commit 556fec0), square and not.
+  RaySetOptions legacy = opt;
+  legacy.camera = CameraKind::Legacy;
+  const RaySet old_rays = make_primary(b, legacy);
+  CHECK(rays_hash(old_rays.rays) == 0x8e4a4fd6f38ec3d8ull);
+  RaySetOptions legacy_wide = legacy;
+  legacy_wide.width = 48;
+  legacy_wide.height = 32;
+  CHECK(rays_hash(make_primary(b, legacy_wide).rays) == 0xacda3b089ef1b397ull);
+  const Camera lc = make_camera(b, legacy);
+  CHECK(lc.kind == CameraKind::Legacy);
+  CHECK(lc.shift_x == 0.f);
+  CHECK(lc.shift_y == 0.f);
+  CHECK(camera_fov_y_deg(lc) == Approx(45.0).epsilon(1e-6));
+
+  // Framed: same eye and axis, the window is the box's projection, widened on one axis
+  // to the (square) image and centered there.
+  const RaySet framed = make_primary(b, opt);
+  const Camera fc = make_camera(b, opt);
+  CHECK(fc.kind == CameraKind::Framed);
+  CHECK(std::memcmp(&fc.eye, &lc.eye, sizeof(Vec3)) == 0);
+  CHECK(std::memcmp(&fc.forward, &lc.forward, sizeof(Vec3)) == 0);
+  CHECK(fc.width == 256);
+  CHECK(fc.height == 256);
+  const Window box = corner_window(fc, b);
+  const double half = fc.tan_half_fov_y;
+  const double bx = 0.5 * (box.x1 - box.x0), by = 0.5 * (box.y1 - box.y0);
+  CHECK(half == Approx(std::max(bx, by)).epsilon(1e-6));  // the larger extent fills the frame
+  CHECK(fc.shift_x == Approx(0.5 * (box.x0 + box.x1)).margin(1e-6));
+  CHECK(fc.shift_y == Approx(0.5 * (box.y0 + box.y1)).margin(1e-6));
+  CHECK(half < lc.tan_half_fov_y);  // a tighter window than the legacy 45 degrees
+  // The rays themselves: the outermost pixel centers are half a pixel inside the window,
+  // so on the tight axis they lie within the box's projection and reach its edges.
+  const Window rw = ray_window(fc, framed.rays);
+  const double pixel = 2.0 * half / 256;
+  const double tol = 1e-5 * half;
+  if (bx >= by) {
+    CHECK(rw.x0 == Approx(box.x0 + 0.5 * pixel).margin(tol));
+    CHECK(rw.x1 == Approx(box.x1 - 0.5 * pixel).margin(tol));
+  } else {
+    CHECK(rw.y0 == Approx(box.y0 + 0.5 * pixel).margin(tol));
+    CHECK(rw.y1 == Approx(box.y1 - 0.5 * pixel).margin(tol));
+  }
+  CHECK(rw.x0 >= box.x0 - tol - std::max(0.0, by - bx));
+  CHECK(rw.y0 >= box.y0 - tol - std::max(0.0, bx - by));
+  // The box covers more of the framed image than of the legacy one ...
+  const auto box_share = [&](const RaySet& set) {
+    return double(std::count_if(set.rays.begin(), set.rays.end(), [&](const Ray& r) { return crosses_box(r, b); })) /
+           double(set.rays.size());
+  };
+  const double framed_box = box_share(framed), legacy_box = box_share(old_rays);
+  INFO("box covers " << framed_box << " framed, " << legacy_box << " legacy");
+  CHECK(framed_box > 0.70);
+  CHECK(legacy_box < 0.55);  // measured 0.485 (framed: 0.763)
+  // ... and so does the bunny: measured 33.5% of the rays hit it framed, 21.3% legacy.
+  const double framed_hits = hit_fraction(s, framed.rays), legacy_hits = hit_fraction(s, old_rays.rays);
+  INFO("hit fraction " << framed_hits << " framed, " << legacy_hits << " legacy");
+  CHECK(framed_hits >= 0.30);
+  CHECK(legacy_hits < 0.23);
+
+  // Deterministic: the same scene gives the same rays, bit for bit.
+  CHECK(rays_hash(make_primary(b, opt).rays) == rays_hash(framed.rays));
+  // Names: both parse, anything else is an input error naming the valid ones.
+  CHECK(parse_camera("framed") == CameraKind::Framed);
+  CHECK(parse_camera("legacy") == CameraKind::Legacy);
+  CHECK(to_string(CameraKind::Legacy) == "legacy");
+  CHECK_THROWS_WITH(parse_camera("box"), Catch::Contains("framed, legacy"));
+
+  // A scene whose box is a point projects to a point: the legacy window frames it.
+  const Vec3 p{1.f, 2.f, 3.f};
+  const Aabb point = Aabb::of_point(p);
+  const Camera pc = make_camera(point, opt);
+  CHECK(pc.tan_half_fov_y == make_camera(point, legacy).tan_half_fov_y);
+  CHECK(pc.shift_x == 0.f);
+  for (const Ray& r : make_primary(point, opt).rays) REQUIRE(std::isfinite(r.dir.x + r.dir.y + r.dir.z));
+}
+
+TEST_CASE("eval JSON: the camera and the hit fraction of every ray set are written and schema-valid", "[traversal][camera]") {
+  using namespace bvhlab::test;
+  const std::string d = scratch_dir("traversal_camera");
+  const std::string tree = d + "/bunny.bvh";
+  REQUIRE(run_cmd({"build", "cgal:bunny00", "--builder", "binned_sah", "--tree", tree, "--quiet"}).code == 0);
+  for (const char* camera : {"framed", "legacy"}) {
+    INFO(camera);
+    const std::string out = d + "/" + camera + ".json";
+    const CmdResult r = run_cmd({"eval", "cgal:bunny00", "--tree", tree, "--rays", "primary,shadow,diffuse,ao,random",
+                                 "--width", "48", "--threads", "2", "--exact-rays", "16", "--camera", camera,
+                                 "--json", out, "--quiet"});
+    INFO(r.err);
+    REQUIRE(r.code == 0);
+    const Json j = Json::parse(slurp(out));
+    for (const auto& [name, set] : j["rays"].items()) {
+      INFO(name);
+      REQUIRE(set.contains("hit_fraction"));
+      CHECK(set["hit_fraction"].get<double>() == double(set["hits"].get<uint64_t>()) / set["count"].get<double>());
+      CHECK(set["reference_refused"] == 0);
+      if (name == "random") {
+        CHECK_FALSE(set.contains("camera"));
+        continue;
+      }
+      const Json& c = set["camera"];
+      CHECK(c["name"] == camera);
+      for (const char* k : {"eye", "look_at", "forward", "right", "up"}) CHECK(c[k].size() == 3);
+      CHECK(c["width"] == 48);
+      CHECK(c["height"] == 48);
+      CHECK(c["image_plane"]["half_width"] == c["image_plane"]["half_height"]);
+      CHECK(c == j["rays"]["primary"]["camera"]);  // the secondary sets start at its hits
+      if (name != "primary") CHECK(set["seeds_refused"] == 0);
+    }
+    const Json& fov = j["rays"]["primary"]["camera"]["fov_deg"];
+    if (std::string(camera) == "legacy") CHECK(fov[1].get<double>() == Approx(45.0).epsilon(1e-6));
+    else CHECK(fov[1].get<double>() < 40.0);
+    for (const auto& [name, set] : j["embree_native"]["rays"].items()) {
+      CHECK(set["refused"] == 0);
+      CHECK(set["partly_refused"] == false);
+      CHECK(set["mrays_per_s"].get<double>() > 0.0);
+    }
+    const CmdResult v = run_cmd({out}, BVHLAB_SOURCE_DIR "/scripts/validate_results.py");
+    INFO(v.out << v.err);
+    CHECK(v.code == 0);
+  }
+  const CmdResult bad = run_cmd({"eval", "cgal:bunny00", "--tree", tree, "--camera", "box"});
+  CHECK(bad.code == 2);
+  CHECK(bad.err.find("unknown camera 'box' (valid: framed, legacy)") != std::string::npos);
+}
+
+TEST_CASE("rays Embree refuses are counted per set and no rate is reported over them", "[traversal][embree]") {
+  // Radius 1e19: the camera sits at 2.6e19 and every primary ray is beyond what Embree
+  // accepts (1.844e18); random origins fill the box, so only those with all three
+  // coordinates within 1.844e18 pass (about 0.18^3 of them).
+  const Scene s = load_scene("proc:sphere:n=3@scale=1e19", true);
+  REQUIRE(s.included_count() == 1280);
+  const Tree t = median_tree(s, 4);
+  EvalOptions opt;
+  opt.rays.width = opt.rays.height = 64;
+  opt.rays.random_count = 20000;
+  opt.threads = 2;
+  opt.timing_repeats = 1;
+  opt.embree_build_runs = 1;
+  const EvalResult r = evaluate(s, t, ray_set_names(), opt);
+  REQUIRE(r.rays.size() == 5);
+  REQUIRE(r.embree_native.size() == 1);
+  const auto beyond = [](float x) { return !(std::fabs(x) <= 1.844e18f); };
+  uint64_t random_refused = 0;
+  for (const Ray& ray : r.sets[4].rays)
+    random_refused += beyond(ray.org.x) || beyond(ray.org.y) || beyond(ray.org.z);
+  INFO("random rays beyond Embree's range: " << random_refused);
+  REQUIRE(random_refused > 0);
+  REQUIRE(random_refused < 20000);
+
+  const EmbreeSetEval& ep = r.embree_native[0].rays[0];
+  CHECK(ep.name == "primary");
+  CHECK(ep.count == 64 * 64);
+  CHECK(ep.refused == 64 * 64);
+  CHECK(ep.hits == 0);
+  CHECK_FALSE(ep.mrays_per_s.has_value());  // no rate over refusals alone
+  CHECK_FALSE(ep.mrays_per_s_all_threads.has_value());
+  CHECK_FALSE(ep.partly_refused());
+  const EmbreeSetEval& er = r.embree_native[0].rays[4];
+  CHECK(er.name == "random");
+  CHECK(er.refused == random_refused);
+  CHECK(er.partly_refused());
+  REQUIRE(er.mrays_per_s.has_value());
+  CHECK(*er.mrays_per_s > 0.0);
+  // Ours traced every ray; the brute-force reference (1280 triangles) refuses none.
+  CHECK(r.rays[0].count == 64 * 64);
+  CHECK(r.rays[0].hits > 0);
+  CHECK(r.rays[0].reference_refused == 0);
+  CHECK(r.rays[0].agree_with_reference == 1.0);
+  // The oracle refused every primary ray, so no secondary ray starts anywhere.
+  for (size_t k : {1, 2, 3}) {
+    INFO(r.rays[k].name);
+    CHECK(r.rays[k].count == 0);
+    CHECK(r.rays[k].seeds_refused == 64 * 64);
+    CHECK_FALSE(r.rays[k].hit_fraction.has_value());
+    CHECK(r.embree_native[0].rays[k].refused == 0);
+    CHECK(r.embree_native[0].rays[k].mrays_per_s == 0.0);  // an empty set: 0, as for ours
+  }
+  CHECK(r.rays[0].seeds_refused == 0);
+  CHECK(r.rays[4].seeds_refused == 0);
+
+  // With Embree as the reference, its refusals are counted there too.
+  opt.brute_force_max = 100;
+  opt.embree_native = false;
+  const EvalResult re = evaluate(s, t, {"primary", "random"}, opt);
+  CHECK(re.rays[0].reference_kind == "embree");
+  CHECK(re.rays[0].reference_refused == 64 * 64);
+  CHECK(re.rays[1].reference_refused == random_refused);
+
+  // In the JSON: a null rate, the counts, and a schema-valid result the summary reads.
+  using namespace bvhlab::test;
+  const std::string d = scratch_dir("traversal_refused");
+  const std::string tree = d + "/sphere.bvh", out = d + "/eval.json";
+  REQUIRE(run_cmd({"build", "proc:sphere:n=3@scale=1e19", "--builder", "binned_sah", "--tree", tree, "--quiet"}).code == 0);
+  const CmdResult c = run_cmd({"eval", "proc:sphere:n=3@scale=1e19", "--tree", tree, "--rays", "primary,shadow,random",
+                               "--width", "64", "--threads", "2", "--json", out});
+  INFO(c.err);
+  REQUIRE(c.code == 0);
+  CHECK(c.out.find("embree refused every ray") != std::string::npos);
+  const Json j = Json::parse(slurp(out));
+  const Json& en = j["embree_native"]["rays"];
+  CHECK(en["primary"]["mrays_per_s"].is_null());
+  CHECK(en["primary"]["mrays_per_s_all_threads"].is_null());
+  CHECK(en["primary"]["refused"] == 64 * 64);
+  CHECK(en["random"]["partly_refused"] == true);
+  CHECK(en["random"]["refused"].get<uint64_t>() > 0);
+  CHECK(j["rays"]["shadow"]["seeds_refused"] == 64 * 64);
+  CHECK(j["rays"]["shadow"]["hit_fraction"].is_null());
+  const CmdResult v = run_cmd({out}, BVHLAB_SOURCE_DIR "/scripts/validate_results.py");
+  INFO(v.out << v.err);
+  CHECK(v.code == 0);
+  const CmdResult sum = run_cmd({"summary", out});
+  INFO(sum.err);
+  CHECK(sum.code == 0);
+  CHECK(sum.out.find("Embree native refused every ray") != std::string::npos);
 }

@@ -55,6 +55,10 @@ uint64_t count_hits(const std::vector<Hit>& hits) {
   return uint64_t(std::count_if(hits.begin(), hits.end(), [](const Hit& h) { return h.hit(); }));
 }
 
+uint64_t count_refused(const std::vector<Ray>& rays) {
+  return uint64_t(std::count_if(rays.begin(), rays.end(), [](const Ray& r) { return !embree_accepts(r); }));
+}
+
 EmbreeNativeEval embree_eval(const EmbreeScene& es, const std::vector<RaySet>& sets, Executor& exec,
                              const EvalOptions& opt, const Scene& scene) {
   EmbreeNativeEval e;
@@ -72,12 +76,18 @@ EmbreeNativeEval embree_eval(const EmbreeScene& es, const std::vector<RaySet>& s
     EmbreeSetEval r;
     r.name = s.name;
     r.count = s.rays.size();
+    r.refused = count_refused(s.rays);
     std::vector<Hit> hits(s.rays.size());
     r.time_single = time_runs(opt.timing_repeats, [&] { es.trace(s.rays, s.query, hits); });
     r.hits = count_hits(hits);
     r.time_all_threads = time_runs(opt.timing_repeats, [&] { es.trace_parallel(s.rays, s.query, hits, exec); });
-    r.mrays_per_s = mrays(r.count, r.time_single.median_ms);
-    r.mrays_per_s_all_threads = mrays(r.count, r.time_all_threads.median_ms);
+    const uint64_t traced = r.count - r.refused;
+    if (r.count > 0 && traced == 0) {
+      r.mrays_per_s = r.mrays_per_s_all_threads = std::nullopt;  // timed only the refusals
+    } else {
+      r.mrays_per_s = mrays(traced, r.time_single.median_ms);
+      r.mrays_per_s_all_threads = mrays(traced, r.time_all_threads.median_ms);
+    }
     e.rays.push_back(std::move(r));
   }
   return e;
@@ -116,6 +126,14 @@ EvalResult evaluate(const Scene& scene, const Tree& tree, const std::vector<std:
   if (need_oracle) exec.run([&] { oracle = std::make_unique<EmbreeScene>(scene, EmbreeQuality::Medium); });
   std::vector<RaySet> sets = make_ray_sets(scene, ray_sets, opt.rays, oracle.get());
   const Traverser trav(tree, scene);
+  const Aabb bounds = scene.bounds();
+  if (!bounds.is_empty()) res.camera = make_camera(bounds, opt.rays);
+  // The oracle answered a refused primary ray as a miss, so no secondary ray starts there.
+  uint64_t seeds_refused = 0;
+  if (!bounds.is_empty() && std::any_of(ray_sets.begin(), ray_sets.end(), [](const std::string& n) {
+        return n == "shadow" || n == "diffuse" || n == "ao";
+      }))
+    seeds_refused = count_refused(make_primary(bounds, opt.rays).rays);
 
   for (const RaySet& s : sets) {
     RaySetEval r;
@@ -133,10 +151,13 @@ EvalResult evaluate(const Scene& scene, const Tree& tree, const std::vector<std:
     r.node_tests = summarize(std::move(nt));
     r.tri_tests = summarize(std::move(tt));
     r.hits = count_hits(hits);
+    if (r.count > 0) r.hit_fraction = double(r.hits) / double(r.count);
     Agreement a = agree_with_reference(scene, s.rays, s.query, hits, exec, oracle.get(), opt.brute_force_max);
     r.agree_with_reference = a.fraction;
     r.ties = a.ties;
     r.reference_kind = a.reference_kind;
+    if (a.reference_kind == "embree") r.reference_refused = count_refused(s.rays);
+    if (s.name == "shadow" || s.name == "diffuse" || s.name == "ao") r.seeds_refused = seeds_refused;
     r.disagreements = std::move(a.disagreements);
 
     r.time_single = time_runs(opt.timing_repeats, [&] { trav.trace(s.rays, s.query, hits); });

@@ -18,10 +18,17 @@
 //
 // Mrays/s = rays / time. p99 is the nearest-rank 99th percentile over the set's rays
 // (the smallest count that at least 99% of the rays do not exceed). A set with zero
-// rays (empty scene) reports zeros and agreement 1.
+// rays (empty scene) reports zeros, agreement 1 and no hit fraction.
+//
+// Rays Embree refuses (embree_accepts: a component beyond 1.844e18 or not finite) are
+// answered as misses wherever Embree answers: its own timings (whose rates then count
+// the rays it traced, none when it refused all), the reference above 20k triangles,
+// and the oracle of the primary hits the secondary sets start from. Each is counted
+// per set; a refusal count is a pure function of the rays, so it is exact.
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -60,7 +67,14 @@ struct RaySetEval {
   uint64_t count = 0;
   CountSummary node_tests, tri_tests;
   uint64_t hits = 0;
+  std::optional<double> hit_fraction;        // hits / count; none for a set of no rays
   double agree_with_reference = 1.0;         // ties count as agreement
+  // Rays of this set the reference answered as misses because Embree refuses them (0
+  // against brute force, which refuses nothing).
+  uint64_t reference_refused = 0;
+  // shadow, diffuse, ao: primary rays the oracle refused, so no ray of this set starts
+  // at their hits (all of them on scenes beyond Embree's range); 0 for primary, random.
+  uint64_t seeds_refused = 0;
   uint64_t ties = 0;                         // Embree named another triangle at our t (reference.hpp)
   std::string reference_kind;                // "brute_force" or "embree"
   std::vector<Disagreement> disagreements;   // every ray that disagreed, in ray order
@@ -73,10 +87,15 @@ struct RaySetEval {
 struct EmbreeSetEval {
   std::string name;
   uint64_t count = 0;
+  uint64_t refused = 0;  // rays embree_accepts refuses: answered as misses, never traced
   uint64_t hits = 0;
   Timing time_single, time_all_threads;
-  double mrays_per_s = 0.0;
-  double mrays_per_s_all_threads = 0.0;
+  // Rays Embree traced (count - refused) per second: a refused ray costs a check, not a
+  // traversal, so counting it would inflate the rate. None when it refused every ray of
+  // a non-empty set; 0 for an empty set, as for ours.
+  std::optional<double> mrays_per_s = 0.0;
+  std::optional<double> mrays_per_s_all_threads = 0.0;
+  bool partly_refused() const { return refused > 0 && refused < count; }
 };
 
 struct EmbreeNativeEval {
@@ -88,6 +107,9 @@ struct EmbreeNativeEval {
 
 struct EvalResult {
   unsigned threads = 0;  // what the all-threads runs used
+  // The camera of primary and of the sets that start at its hits; none for a scene
+  // without included triangles (no rays).
+  std::optional<Camera> camera;
   std::vector<RaySetEval> rays;                   // in the order asked
   std::vector<EmbreeNativeEval> embree_native;    // empty unless options.embree_native
   // Rays Embree would have asserted on (coordinates beyond 1.844e18: embree_accepts),

@@ -128,6 +128,23 @@ Query ray_set_query(const std::string& name) {
   throw InputError("unknown ray set '" + name + "' (valid: " + valid + ")");
 }
 
+const std::vector<std::string>& camera_names() {
+  static const std::vector<std::string> names{"framed", "legacy"};
+  return names;
+}
+
+std::string to_string(CameraKind kind) { return kind == CameraKind::Legacy ? "legacy" : "framed"; }
+
+CameraKind parse_camera(const std::string& name) {
+  if (name == "framed") return CameraKind::Framed;
+  if (name == "legacy") return CameraKind::Legacy;
+  std::string valid;
+  for (const auto& n : camera_names()) valid += (valid.empty() ? "" : ", ") + n;
+  throw InputError("unknown camera '" + name + "' (valid: " + valid + ")");
+}
+
+bool ray_set_uses_camera(const std::string& name) { return name != "random"; }
+
 Camera default_camera(const Aabb& bounds, uint32_t width, uint32_t height) {
   const Frame f = scene_frame(bounds);
   constexpr double kHalfFov = 22.5 * std::numbers::pi / 180.0;
@@ -141,9 +158,59 @@ Camera default_camera(const Aabb& bounds, uint32_t width, uint32_t height) {
   c.forward = to_f(fwd);
   c.right = to_f(right);
   c.up = to_f(up);
+  c.look_at = to_f(f.center);
   c.tan_half_fov_y = float(std::tan(kHalfFov));
   c.aspect = height > 0 ? float(double(width) / double(height)) : 1.f;
+  c.kind = CameraKind::Legacy;
+  c.width = width;
+  c.height = height;
   return c;
+}
+
+Camera make_camera(const Aabb& bounds, const RaySetOptions& opt) {
+  Camera c = default_camera(bounds, opt.width, opt.height);
+  if (opt.camera == CameraKind::Legacy) return c;
+  c.kind = CameraKind::Framed;
+  // The corners are projected with the float eye and basis the rays are made from, so
+  // the window is the one the rays see.
+  const D3 eye = to_d(c.eye), fwd = to_d(c.forward), right = to_d(c.right), up = to_d(c.up);
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  double x0 = kInf, x1 = -kInf, y0 = kInf, y1 = -kInf;
+  bool ok = true;
+  for (int k = 0; k < 8; ++k) {
+    const D3 p{k & 1 ? bounds.max.x : bounds.min.x, k & 2 ? bounds.max.y : bounds.min.y,
+               k & 4 ? bounds.max.z : bounds.min.z};
+    const D3 d = p - eye;
+    // The eye is R / sin(22.5 deg) from the center, so every corner is in front of it;
+    // only a box whose float eye overflowed could fail this.
+    const double z = dot(d, fwd);
+    ok &= z > 0.0 && std::isfinite(z);
+    const double x = dot(d, right) / z, y = dot(d, up) / z;
+    x0 = std::min(x0, x);
+    x1 = std::max(x1, x);
+    y0 = std::min(y0, y);
+    y1 = std::max(y1, y);
+  }
+  const double aspect = c.aspect;
+  const double half = std::max(0.5 * (y1 - y0), 0.5 * (x1 - x0) / aspect);
+  ok &= half > 0.0 && std::isfinite(half) && std::isfinite(x0 + x1) && std::isfinite(y0 + y1);
+  if (!ok) return c;  // a point scene: the legacy window, which frames its tiny bounding sphere
+  float th = float(half);
+  if (double(th) < half) th = std::nextafter(th, std::numeric_limits<float>::infinity());  // never cut the box
+  c.tan_half_fov_y = th;
+  c.shift_x = float(0.5 * (x0 + x1));
+  c.shift_y = float(0.5 * (y0 + y1));
+  return c;
+}
+
+double camera_fov_x_deg(const Camera& c) {
+  const double half = double(c.tan_half_fov_y) * double(c.aspect);
+  return (std::atan(c.shift_x + half) - std::atan(c.shift_x - half)) * 180.0 / std::numbers::pi;
+}
+
+double camera_fov_y_deg(const Camera& c) {
+  const double half = c.tan_half_fov_y;
+  return (std::atan(c.shift_y + half) - std::atan(c.shift_y - half)) * 180.0 / std::numbers::pi;
 }
 
 Vec3 default_light(const Aabb& bounds) {
@@ -154,14 +221,16 @@ Vec3 default_light(const Aabb& bounds) {
 RaySet make_primary(const Aabb& bounds, const RaySetOptions& opt) {
   RaySet s{"primary", Query::ClosestHit, {}};
   if (bounds.is_empty()) return s;
-  const Camera cam = default_camera(bounds, opt.width, opt.height);
+  const Camera cam = make_camera(bounds, opt);
   const D3 eye = to_d(cam.eye), fwd = to_d(cam.forward), right = to_d(cam.right), up = to_d(cam.up);
-  const double th = cam.tan_half_fov_y, aspect = cam.aspect;
+  const double th = cam.tan_half_fov_y, aspect = cam.aspect, shx = cam.shift_x, shy = cam.shift_y;
   s.rays.reserve(size_t(opt.width) * opt.height);
+  // The legacy camera's shifts are 0, and adding 0.0 changes no bit: its rays are the
+  // ones of the results before the framed camera.
   for (uint32_t j = 0; j < opt.height; ++j) {
-    const double sy = (1.0 - 2.0 * (j + 0.5) / opt.height) * th;
+    const double sy = (1.0 - 2.0 * (j + 0.5) / opt.height) * th + shy;
     for (uint32_t i = 0; i < opt.width; ++i) {
-      const double sx = (2.0 * (i + 0.5) / opt.width - 1.0) * th * aspect;
+      const double sx = (2.0 * (i + 0.5) / opt.width - 1.0) * th * aspect + shx;
       s.rays.push_back(make_ray(eye, normalized(fwd + right * sx + up * sy), std::numeric_limits<float>::infinity()));
     }
   }

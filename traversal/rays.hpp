@@ -6,9 +6,21 @@
 //    bounding-sphere radius about the box center c); a scene whose box is a point uses
 //    R = 2^-10 * max|c| (or 1 at the origin) so that nothing degenerates.
 //  - primary: pinhole camera looking at c from the direction normalize(1, 0.6, 1.4), at
-//    distance R / sin(22.5 deg) so that the bounding sphere just fits a 45 deg vertical
-//    field of view; up = +y; one ray through each pixel center, row-major from the top
-//    left, width x height (default 256 x 256); unit directions; tmin 0, tmax inf.
+//    distance R / sin(22.5 deg) (outside the bounding sphere, so outside the box); up =
+//    +y; one ray through each pixel center, row-major from the top left, width x height
+//    (default 256 x 256); unit directions; tmin 0, tmax inf. The image window lies on
+//    the plane at distance 1 along the view axis; two cameras (RaySetOptions::camera):
+//     * framed (the default): the window is the bounding rectangle of the perspective
+//       projection of the box's 8 corners, widened on one axis to the image's aspect
+//       (square images: the larger of the two extents, centered), so the box's
+//       projection fills the frame and nothing of it is cut. The window may be off the
+//       view axis (a shifted lens: the projection of a box is not centered under
+//       perspective). A box that projects to a point (a point scene) gets the legacy
+//       window.
+//     * legacy: the window of a 45 deg vertical field of view centered on the view
+//       axis, so that the bounding sphere just fits it (the camera of results before
+//       the framed one, kept bit for bit for comparison with them; on cgal:bunny00 the
+//       box covers 49% of its image and the bunny 21%, framed 76% and 34%).
 //  - Secondary sets start at the primary hits, in primary-ray order. The hits come
 //    from Embree's native scene (traversal/embree_scene.hpp), never from the tree being
 //    judged, so the rays are the same for every tree of a scene. A hit point is
@@ -48,8 +60,17 @@ inline constexpr float kOffsetRel = 0x1p-16f;  // 256 ulps of the hit point's ma
 inline constexpr float kShadowRel = 0x1p-16f;  // shadow rays stop this fraction short of the light
 inline constexpr uint64_t kDefaultRaySeed = 0x6276686c61620001ull;
 
+// The primary camera's image window (see the top of this file).
+enum class CameraKind { Framed, Legacy };
+// "framed", "legacy", in that order.
+const std::vector<std::string>& camera_names();
+std::string to_string(CameraKind kind);
+// Throws InputError naming the camera and listing the valid ones.
+CameraKind parse_camera(const std::string& name);
+
 struct RaySetOptions {
   uint32_t width = 256, height = 256;  // primary resolution
+  CameraKind camera = CameraKind::Framed;
   uint32_t diffuse_per_hit = 4;
   uint32_t ao_per_hit = 4;
   uint32_t random_count = 0;  // 0: width * height
@@ -67,13 +88,29 @@ const std::vector<std::string>& ray_set_names();
 // Throws InputError naming the set and listing the valid ones.
 Query ray_set_query(const std::string& name);
 
+// Pixel (i, j) of a width x height image looks along
+//   forward + right * (u_i * tan_half_fov_y * aspect + shift_x) + up * (v_j * tan_half_fov_y + shift_y),
+// u_i = 2 (i + 0.5) / width - 1, v_j = 1 - 2 (j + 0.5) / height, in double from these
+// floats (so the window on the unit plane is shift +- tan_half_fov_y * (aspect, 1)).
 struct Camera {
+  CameraKind kind = CameraKind::Framed;
   Vec3 eye, forward, right, up;  // unit vectors; right = forward x up
-  float tan_half_fov_y = 0.f;
+  Vec3 look_at;                  // the box center, on the view axis
+  float tan_half_fov_y = 0.f;    // half the window's height on the unit plane
   float aspect = 1.f;            // width / height
+  float shift_x = 0.f, shift_y = 0.f;  // the window's center on the unit plane (0 for legacy)
+  uint32_t width = 0, height = 0;
 };
-Camera default_camera(const Aabb& bounds, uint32_t width, uint32_t height);
+// The camera make_primary uses; `bounds` must not be empty.
+Camera make_camera(const Aabb& bounds, const RaySetOptions& opt);
+// The angles the window spans through the eye, in degrees: atan(shift + half) -
+// atan(shift - half) on each axis (45 vertically for the legacy camera).
+double camera_fov_x_deg(const Camera& c);
+double camera_fov_y_deg(const Camera& c);
+Camera default_camera(const Aabb& bounds, uint32_t width, uint32_t height);  // the legacy camera
 Vec3 default_light(const Aabb& bounds);
+// Whether the set's rays come from the camera: primary, and the sets that start at its hits.
+bool ray_set_uses_camera(const std::string& name);
 
 RaySet make_primary(const Aabb& bounds, const RaySetOptions& opt);
 RaySet make_random(const Aabb& bounds, const RaySetOptions& opt);
