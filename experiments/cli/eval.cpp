@@ -17,6 +17,9 @@ void add_eval(Commands& c) {
   add_threads(a, o->threads);
   add_json(a, o->json_out);
   a->add_option("--width", o->width, "primary rays per row (and column)")->check(CLI::Range(1, 8192));
+  a->add_option("--camera", o->camera,
+                "primary camera: framed (the scene box fills the image; default) or legacy (the 45 deg view of "
+                "results before it)");
   a->add_option("--ct", o->ct, "SAH cost of an inner node (default 1)")->check(CLI::Range(0.0f, 1e6f));
   a->add_option("--ci", o->ci, "SAH cost of a triangle test (default 1)")->check(CLI::Range(1e-6f, 1e6f));
   a->add_flag("--epo", o->epo, "also compute EPO (slow on large scenes)");
