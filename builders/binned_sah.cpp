@@ -40,7 +40,7 @@
 #include <emmintrin.h>
 #endif
 
-#include "builders/builder.hpp"
+#include "builders/binned_sah.hpp"
 #include "builders/detail/huge_pages.hpp"
 #include "builders/detail/sah_split.hpp"
 #include "builders/detail/top_down.hpp"
@@ -49,7 +49,7 @@
 namespace bvhlab {
 namespace {
 
-constexpr uint32_t kMaxBins = 256;
+constexpr uint32_t kMaxBins = kMaxBinnedSahBins;
 constexpr uint32_t kSmallNodeBins = 8;  // bins_for(): 8 + n/16 below `bins`
 // Nodes of at most this many primitives are split exactly (split_exact). Measured on
 // cgal:refined_elephant@subdiv=2 (one thread, time per node): 1.5x faster than 16
@@ -198,10 +198,6 @@ inline double area_of(const Box4& b) {
   const double ex = double(h[0]) - l[0], ey = double(h[1]) - l[1], ez = double(h[2]) - l[2];
   return 2.0 * (ex * ey + ey * ez + ez * ex);
 }
-
-struct BinnedSahConfig {
-  uint32_t bins = 32;  // for big nodes; 8-32 is the useful range (Wald 2007), Embree uses 32
-};
 
 class BinnedSplitter {
  public:
@@ -544,11 +540,8 @@ class BinnedSplitter {
   uint32_t bins_;
 };
 
-void build_binned_sah(Tree& tree, const BuildContext& ctx, const BinnedSahConfig& cfg) {
-  const BuildInput& in = ctx.input;
-  tree = Tree{};
+void build_into(Tree& tree, const BuildInput& in, const BinnedSahConfig& cfg) {
   const uint32_t n = in.size();
-  if (n == 0) return;
 
   // Unfilled and on huge pages (detail/huge_pages.hpp): the parallel passes below take
   // the first-touch faults, and far fewer of them.
@@ -559,7 +552,7 @@ void build_binned_sah(Tree& tree, const BuildContext& ctx, const BinnedSahConfig
   // Root boxes over fixed chunks merged in order (the same rule as the bins).
   const uint32_t chunks = (n + kBinChunk - 1) / kBinChunk;
   std::vector<Aabb> chunk_bounds(chunks), chunk_cbounds(chunks);
-  BinnedSplitter s(prims.get(), spare.get(), ctx.common, cfg.bins);
+  BinnedSplitter s(prims.get(), spare.get(), cfg.common, cfg.bins);
   tbb::parallel_for(tbb::blocked_range<uint32_t>(0, chunks, 1), [&](const tbb::blocked_range<uint32_t>& r) {
     for (uint32_t c = r.begin(); c != r.end(); ++c) {
       const uint32_t b = c * kBinChunk, e = std::min(n, b + kBinChunk);
@@ -585,17 +578,22 @@ void build_binned_sah(Tree& tree, const BuildContext& ctx, const BinnedSahConfig
   });
 }
 
-BVHLAB_REGISTER(RegistryEntry{
+}  // namespace
+
+Tree build_binned_sah(const BuildInput& in, const BinnedSahConfig& cfg, Executor& exec) {
+  Tree tree;
+  if (in.size() > 0) exec.run([&] { build_into(tree, in, cfg); });
+  return tree;
+}
+
+namespace {
+
+BVHLAB_REGISTER(builder_entry<BinnedSahConfig>(
     "binned_sah",
-    false,
     "binned SAH (Wald 2007), parallel over primitives at the top and over subtrees below; the default builder",
-    {{"bins", "32", "4..256", "bins per axis of big nodes (small ones use 8 + n/16); 8-32 is the useful range"}},
-    [](ParamReader& r) -> StageFn {
-      BinnedSahConfig cfg;
-      cfg.bins = r.get_uint("bins", 32, 4, kMaxBins);
-      return [cfg](Tree& tree, const BuildContext& ctx) { build_binned_sah(tree, ctx, cfg); };
-    },
-});
+    {integer_param(&BinnedSahConfig::bins, "bins", 4u, kMaxBins,
+                   "bins per axis of big nodes (small ones use 8 + n/16); 8-32 is the useful range")},
+    [](const BuildContext& ctx, const BinnedSahConfig& cfg) { return build_binned_sah(ctx.input, cfg, ctx.exec); }));
 
 }  // namespace
 }  // namespace bvhlab

@@ -1,7 +1,10 @@
-// The builder registry: one table of every builder and pass, each a function plus a
-// typed config parsed from `k=v` keys (SPEC section 3 PIPELINE). A new builder joins
-// by registering itself (BVHLAB_REGISTER) in its own file; the CLI, the experiment
-// runner and the tests that iterate the registry then pick it up with no other change.
+// The builder registry: one table of every builder and pass. Each has a typed C++ API
+// of its own (builders/NAME.hpp: a Config and build_NAME(const BuildInput&, const
+// Config&, Executor&), or a pass function), and a registry entry that wraps it: the
+// Config's parameters described once (core/params.hpp), read from `k=v` keys of a
+// pipeline (docs/pipelines.md), and the stage's properties. A new builder or pass joins
+// by its file and its registration alone (BVHLAB_REGISTER); the CLI, the experiment
+// runner, advise, stress and the tests that iterate the registry then pick it up.
 #pragma once
 
 #include <functional>
@@ -14,53 +17,27 @@
 #include <nlohmann/json.hpp>
 
 #include "core/executor.hpp"
+#include "core/params.hpp"
 #include "core/scene.hpp"
 #include "core/tree.hpp"
 
 namespace bvhlab {
 
-// Parameters every builder takes (SPEC/issue 3). Passes inherit the builder's values,
-// so a treelet pass collapses leaves with the same max_leaf_size and SAH constants.
+// The largest max_leaf_size of our builders (a leaf's count is a u32, but nothing is
+// gained past this); Embree's is 32 (builders/embree.hpp).
+inline constexpr uint32_t kMaxLeafSize = 255;
+
+// Parameters every builder takes. Passes inherit the builder's values, so a treelet
+// pass collapses leaves with the same max_leaf_size and SAH constants.
 struct CommonConfig {
-  uint32_t max_leaf_size = 8;  // 1..255
+  uint32_t max_leaf_size = 8;  // largest leaf; SAH may stop earlier
   uint32_t min_leaf_size = 1;  // 1..max_leaf_size: never split below this count
   float ct = 1.f;              // SAH cost of an inner node (traversal step)
   float ci = 1.f;              // SAH cost of one triangle test
 };
 
-struct ParamSpec {
-  std::string name;
-  std::string default_value;
-  std::string range;  // human-readable: "4..256", "object|spatial"
-  std::string doc;
-};
-
-// Reads `k=v` parameters of one pipeline stage, validating each against its range
-// and remembering the resolved value for the result JSON. `finish()` rejects any key
-// that no one asked for, naming the valid ones.
-class ParamReader {
- public:
-  ParamReader(std::string stage, std::map<std::string, std::string> values, const std::vector<ParamSpec>& specs);
-
-  uint32_t get_uint(const std::string& key, uint32_t def, uint32_t lo, uint32_t hi);
-  float get_float(const std::string& key, float def, float lo, float hi);
-  std::string get_choice(const std::string& key, const std::string& def, const std::vector<std::string>& choices);
-  void finish();
-
-  const nlohmann::ordered_json& resolved() const { return resolved_; }
-  const std::string& stage() const { return stage_; }
-
- private:
-  const std::string* take(const std::string& key);
-  std::string stage_;
-  std::map<std::string, std::string> values_;
-  std::map<std::string, bool> used_;
-  std::vector<std::string> valid_;
-  nlohmann::ordered_json resolved_ = nlohmann::ordered_json::object();
-};
-
-CommonConfig parse_common(ParamReader& r);
-std::vector<ParamSpec> common_param_specs();
+// Their descriptions; `max_leaf_limit` is the builder's own bound on max_leaf_size.
+std::vector<Param<CommonConfig>> common_params(uint32_t max_leaf_limit = kMaxLeafSize);
 
 // What one run of a stage took: its wall time, timed by the harness, and the parts that
 // a stage times itself because they are someone else's work. Embree's stages report
@@ -70,6 +47,8 @@ inline constexpr const char* kEmbreeCallPart = "embree_call";
 struct StageTime {
   double ms = 0.0;
   std::vector<std::pair<std::string, double>> parts;  // in the order the stage reported them
+
+  void report_part(const char* name, double part_ms) { parts.emplace_back(name, part_ms); }
 };
 
 struct BuildContext {
@@ -78,25 +57,78 @@ struct BuildContext {
   const CommonConfig& common;
   Executor& exec;
   StageTime* time = nullptr;  // where a stage reports its parts; null when nobody asks
-
-  void report_part(const char* name, double ms) const {
-    if (time) time->parts.emplace_back(name, ms);
-  }
 };
 
 // A configured stage, ready to run: builders fill an empty tree, passes rewrite one.
 using StageFn = std::function<void(Tree&, const BuildContext&)>;
 
+enum class StageKind { Builder, Pass };  // room for layouts (wide trees)
+
+struct ConfiguredStage {
+  StageFn fn;
+  CommonConfig common;  // builders: their common keys; passes inherit the builder's
+};
+
 struct RegistryEntry {
   std::string name;
-  bool is_pass = false;
-  std::string summary;             // one line: method, paper, when to use
-  std::vector<ParamSpec> params;   // stage-specific keys (common ones are added for builders)
-  std::function<StageFn(ParamReader&)> configure;
+  StageKind kind = StageKind::Builder;
+  std::string summary;              // one line: method, paper, when to use
+  std::vector<ParamInfo> params;    // every key, the common ones included (builders)
+  // Reads the stage's keys (ParamReader::finish included) and returns the stage.
+  std::function<ConfiguredStage(ParamReader&)> configure;
   // A pass that moves the tree to another scene's vertices (refit): it runs only with a
   // target scene (build --refit-to, an experiment's "animation").
   bool needs_target_scene = false;
+  // Another library's builder (Embree's): a yardstick, and not held to bvhlab's rule of
+  // the same tree bytes at any thread count.
+  bool reference = false;
+  // Seconds per build at 10^6 triangles: advise leaves it out on big scenes unless asked.
+  bool slow = false;
+  // The baseline of time and SAH ratios in tables and charts (embree_medium).
+  bool baseline = false;
+
+  bool is_pass() const { return kind == StageKind::Pass; }
 };
+
+struct EntryProperties {
+  bool needs_target_scene = false;
+  bool reference = false;
+  bool slow = false;
+  bool baseline = false;
+};
+
+// A builder's entry from its typed API: Config has a `CommonConfig common` member; its
+// own parameters are `own`, the common ones are added (bounded by `max_leaf_limit`).
+template <class Config>
+RegistryEntry builder_entry(std::string name, std::string summary, std::vector<Param<Config>> own,
+                            std::function<Tree(const BuildContext&, const Config&)> build, EntryProperties props = {},
+                            uint32_t max_leaf_limit = kMaxLeafSize) {
+  // Read common keys first (the order of the resolved config), print own keys first.
+  std::vector<Param<Config>> read = nested_params(&Config::common, common_params(max_leaf_limit));
+  read.insert(read.end(), own.begin(), own.end());
+  std::vector<ParamInfo> shown = param_infos(own);
+  for (const Param<CommonConfig>& p : common_params(max_leaf_limit)) shown.push_back(p.info);
+  RegistryEntry e{std::move(name), StageKind::Builder, std::move(summary), std::move(shown), nullptr,
+                  props.needs_target_scene, props.reference, props.slow, props.baseline};
+  e.configure = [read, build](ParamReader& r) -> ConfiguredStage {
+    const Config cfg = read_params(read, r);
+    return {[cfg, build](Tree& tree, const BuildContext& ctx) { tree = build(ctx, cfg); }, cfg.common};
+  };
+  return e;
+}
+
+// A pass's entry: `run` rewrites the tree in place with the context's common keys.
+template <class Config>
+RegistryEntry pass_entry(std::string name, std::string summary, std::vector<Param<Config>> params,
+                         std::function<void(Tree&, const BuildContext&, const Config&)> run, EntryProperties props = {}) {
+  RegistryEntry e{std::move(name), StageKind::Pass, std::move(summary), param_infos(params), nullptr,
+                  props.needs_target_scene, props.reference, props.slow, props.baseline};
+  e.configure = [params, run](ParamReader& r) -> ConfiguredStage {
+    const Config cfg = read_params(params, r);
+    return {[cfg, run](Tree& tree, const BuildContext& ctx) { run(tree, ctx, cfg); }, {}};
+  };
+  return e;
+}
 
 class Registry {
  public:
@@ -106,6 +138,9 @@ class Registry {
   const std::vector<RegistryEntry>& entries() const { return entries_; }
   std::vector<std::string> builder_names() const;
   std::vector<std::string> pass_names() const;
+  // Every entry as JSON (`bvhlab builders --json`): name, kind, summary, properties,
+  // params [{name, type, default, range, help}].
+  nlohmann::ordered_json to_json() const;
 
  private:
   std::vector<RegistryEntry> entries_;
@@ -139,6 +174,8 @@ class Pipeline {
   const nlohmann::ordered_json& resolved_config() const { return config_; }
   // Some stage needs a target scene (RegistryEntry::needs_target_scene).
   bool needs_target_scene() const;
+  // The builder's registry entry.
+  const RegistryEntry& builder() const { return *builder_; }
 
  private:
   struct Stage {
@@ -148,6 +185,7 @@ class Pipeline {
   };
   std::string text_;
   CommonConfig common_;
+  const RegistryEntry* builder_ = nullptr;
   std::vector<Stage> stages_;
   nlohmann::ordered_json config_;
 };
@@ -155,5 +193,8 @@ class Pipeline {
 // Shared by builders: turns per-leaf local primitive indices (0..input.size()-1) into
 // scene triangle ids in place.
 void map_refs_to_ids(Tree& tree, const BuildInput& input);
+
+// The entry that is the baseline of ratios (RegistryEntry::baseline), or null.
+const RegistryEntry* baseline_entry();
 
 }  // namespace bvhlab

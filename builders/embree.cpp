@@ -437,13 +437,12 @@ RTCBuildQuality rtc_quality(EmbreeQuality q) {
   return q == EmbreeQuality::Low ? RTC_BUILD_QUALITY_LOW : q == EmbreeQuality::High ? RTC_BUILD_QUALITY_HIGH : RTC_BUILD_QUALITY_MEDIUM;
 }
 
-}  // namespace
-
-void build_embree(Tree& tree, const BuildContext& ctx, EmbreeQuality quality, Tree* serial_oracle) {
-  const BuildInput& in = ctx.input;
-  tree = Tree{};
+void build_into(Tree& tree, const BuildInput& in, const EmbreeConfig& cfg, StageTime* time, Tree* serial_oracle) {
+  const EmbreeQuality quality = cfg.quality;
   const uint32_t n = in.size();
-  if (n == 0) return;  // Embree is never asked to build nothing
+  auto report = [time](const char* part, double ms) {
+    if (time) time->report_part(part, ms);
+  };
 
   const auto t_prepare = std::chrono::steady_clock::now();
   RTCDevice device = embree_device();
@@ -469,15 +468,17 @@ void build_embree(Tree& tree, const BuildContext& ctx, EmbreeQuality quality, Tr
   if (largest > kEmbreeLargest) {
     char buf[32];
     std::snprintf(buf, sizeof buf, "%.4g", double(largest));
-    throw InputError("embree_" + to_string(quality) + ": " + ctx.scene.name + " has coordinates up to " + buf +
+    throw InputError("embree_" + to_string(quality) + ": " + (in.scene ? in.scene->name : std::string("the scene")) +
+                     " has coordinates up to " + buf +
                      "; Embree's builders take |coordinate| <= 1.844e18 (use one of bvhlab's builders)");
   }
   UserData user;
   if (spatial) {
+    BVHLAB_CHECK(in.scene != nullptr);
     user.triangles = detail::huge_buffer<UserData::Vertices>(n);
     tbb::parallel_for(tbb::blocked_range<uint32_t>(0, n, kPrepareGrain), [&](const tbb::blocked_range<uint32_t>& r) {
       for (uint32_t k = r.begin(); k != r.end(); ++k) {
-        const Triangle& t = ctx.scene.triangles[in.ids[k]];
+        const Triangle& t = in.scene->triangles[in.ids[k]];
         user.triangles[k] = {{{t.v0.x, t.v0.y, t.v0.z}, {t.v1.x, t.v1.y, t.v1.z}, {t.v2.x, t.v2.y, t.v2.z}}};
       }
     });
@@ -495,10 +496,10 @@ void build_embree(Tree& tree, const BuildContext& ctx, EmbreeQuality quality, Tr
   args.buildFlags = RTC_BUILD_FLAG_NONE;
   args.maxBranchingFactor = 2;
   args.maxDepth = embree_max_depth(n);
-  args.minLeafSize = ctx.common.min_leaf_size;
-  args.maxLeafSize = ctx.common.max_leaf_size;
-  args.traversalCost = ctx.common.ct;
-  args.intersectionCost = ctx.common.ci;
+  args.minLeafSize = cfg.common.min_leaf_size;
+  args.maxLeafSize = cfg.common.max_leaf_size;
+  args.traversalCost = cfg.common.ct;
+  args.intersectionCost = cfg.common.ci;
   args.bvh = bvh;
   args.primitives = prims.get();
   args.primitiveCount = n;
@@ -514,10 +515,10 @@ void build_embree(Tree& tree, const BuildContext& ctx, EmbreeQuality quality, Tr
     std::lock_guard<std::mutex> lock(g_error_mutex);
     g_last_error.clear();
   }
-  ctx.report_part("prepare", ms_since(t_prepare));
+  report("prepare", ms_since(t_prepare));
   const auto t_call = std::chrono::steady_clock::now();
   void* root = rtcBuildBVH(&args);
-  ctx.report_part(kEmbreeCallPart, ms_since(t_call));
+  report(kEmbreeCallPart, ms_since(t_call));
   if (!root) {
     std::lock_guard<std::mutex> lock(g_error_mutex);
     throw InternalError("embree: rtcBuildBVH returned no tree: " + (g_last_error.empty() ? "(no error reported)" : g_last_error));
@@ -528,36 +529,42 @@ void build_embree(Tree& tree, const BuildContext& ctx, EmbreeQuality quality, Tr
   // Under HIGH a leaf may hold two pieces of one triangle, so its reference count is
   // known only once the leaf is de-duplicated: a sizing pass of its own.
   convert(static_cast<ENode*>(root), in, tree, spatial, user.unsized);
-  ctx.report_part("convert", ms_since(t_convert));
+  report("convert", ms_since(t_convert));
+}
+
+}  // namespace
+
+Tree build_embree(const BuildInput& in, const EmbreeConfig& cfg, Executor& exec, StageTime* time, Tree* serial_oracle) {
+  Tree tree;
+  if (in.size() == 0) return tree;  // Embree is never asked to build nothing
+  exec.run([&] { build_into(tree, in, cfg, time, serial_oracle); });
+  return tree;
 }
 
 namespace {
 
-RegistryEntry embree_entry(const char* name, EmbreeQuality quality, const char* summary) {
-  std::string stage = name;
-  return RegistryEntry{
-      name,
-      false,
-      summary,
-      {},
-      [stage, quality](ParamReader& r) -> StageFn {
-        // The common keys were parsed before this runs; refuse what Embree cannot do.
-        const auto& res = r.resolved();
-        if (res.contains("max_leaf_size") && res["max_leaf_size"].get<uint32_t>() > kEmbreeMaxLeaf)
-          throw InputError(stage + ": max_leaf_size=" + std::to_string(res["max_leaf_size"].get<uint32_t>()) +
-                           " is not valid; Embree's leaves hold at most " + std::to_string(kEmbreeMaxLeaf) +
-                           " primitives, expected an integer in 1.." + std::to_string(kEmbreeMaxLeaf));
-        return [quality](Tree& tree, const BuildContext& ctx) { build_embree(tree, ctx, quality); };
+RegistryEntry embree_entry(const char* name, EmbreeQuality quality, const char* summary, EntryProperties props) {
+  props.reference = true;
+  return builder_entry<EmbreeConfig>(
+      name, summary, {},
+      [quality](const BuildContext& ctx, const EmbreeConfig& cfg) {
+        EmbreeConfig c = cfg;
+        c.quality = quality;
+        return build_embree(ctx.input, c, ctx.exec, ctx.time);
       },
-  };
+      props, kEmbreeMaxLeaf);
 }
 
 BVHLAB_REGISTER(embree_entry("embree_low", EmbreeQuality::Low,
-                             "Embree 3 rtcBuildBVH LOW (Morton codes), binary; a fast-build reference (max_leaf_size <= 32)"));
+                             "Embree 3 rtcBuildBVH LOW (Morton codes), binary; a fast-build reference (max_leaf_size <= 32)", {}));
 BVHLAB_REGISTER(embree_entry("embree_medium", EmbreeQuality::Medium,
-                             "Embree 3 rtcBuildBVH MEDIUM (binned SAH), binary; the reference for binned_sah (max_leaf_size <= 32)"));
+                             "Embree 3 rtcBuildBVH MEDIUM (binned SAH), binary; the reference for binned_sah and the "
+                             "baseline of ratios (max_leaf_size <= 32)",
+                             {.baseline = true}));
 BVHLAB_REGISTER(embree_entry("embree_high", EmbreeQuality::High,
-                             "Embree 3 rtcBuildBVH HIGH (binned SAH + spatial splits), binary; may reference a triangle twice (max_leaf_size <= 32)"));
+                             "Embree 3 rtcBuildBVH HIGH (binned SAH + spatial splits), binary; may reference a triangle "
+                             "twice (max_leaf_size <= 32)",
+                             {.slow = true}));
 
 }  // namespace
 }  // namespace bvhlab

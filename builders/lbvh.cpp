@@ -27,7 +27,7 @@
 #include <limits>
 #include <memory>
 
-#include "builders/builder.hpp"
+#include "builders/lbvh.hpp"
 #include "builders/detail/huge_pages.hpp"
 #include "builders/detail/morton.hpp"
 #include "builders/detail/radix_sort.hpp"
@@ -36,20 +36,6 @@
 
 namespace bvhlab {
 namespace {
-
-struct LbvhConfig {
-  // 30 by default. Measured on cgal:refined_elephant@subdiv=2 (1.4M triangles), 63
-  // bits lowered the SAH by 0.05% (40.47 vs 40.49) and by nothing measurable on the
-  // other meshes and on sponza, for ~20% more build time (6 sort passes instead of 3).
-  // 63 bits is for scenes whose detail spans more than ~1000x in scale (a small
-  // object in a huge box), where 1024 cells per axis put whole objects in one cell
-  // and the tree can only split those runs at the middle.
-  detail::MortonBits bits = detail::MortonBits::k30;
-  bool collapse_sah = true;  // collapse=none keeps leaves of min_leaf_size triangles
-  // Karras & Aila 2013's triangle splitting (detail/triangle_split.hpp): at most this
-  // fraction of extra references, 0 for none. Their default is 0.3.
-  float split = 0.f;
-};
 
 // Subtrees smaller than this are built by one task: below it the split search and
 // the box merges are cheaper than spawning.
@@ -248,39 +234,46 @@ class LbvhBuilder {
   Buffer<ChildGaps> inner_split_;
 };
 
-BVHLAB_REGISTER(RegistryEntry{
+}  // namespace
+
+Tree build_lbvh(const BuildInput& in, const LbvhConfig& cfg, Executor& exec) {
+  Tree tree;
+  exec.run([&] {
+    // Writes scene ids directly (in parallel), so no map_refs_to_ids afterwards.
+    if (cfg.split <= 0.f) {
+      LbvhBuilder(in, cfg.common, cfg).build(tree);
+      return;
+    }
+    BVHLAB_CHECK(in.scene != nullptr);  // the fragments are cut from the triangles themselves
+    // Fragments are coded on the grid their cuts followed, so they land on the
+    // sides of the very planes the hierarchy splits at.
+    const detail::MortonGrid grid = detail::split_grid(in, cfg.bits);
+    const detail::SplitInput split = detail::split_triangles(*in.scene, in, cfg.split, grid);
+    LbvhBuilder(split.input, cfg.common, cfg, &grid).build(tree);
+    tree.spatial_splits = split.fragments > 0;
+  });
+  return tree;
+}
+
+namespace {
+
+BVHLAB_REGISTER(builder_entry<LbvhConfig>(
     "lbvh",
-    false,
     "Morton-code LBVH (Lauterbach et al. 2009; Karras 2012) with SAH leaf collapse: fastest build, "
     "+20-30% SAH; add +treelet to recover most of it. bits=30 by default: 63 gained 0.05% SAH on a 1.4M mesh "
     "for 20% more time; use it for scenes spanning huge scale ranges",
     {
-        {"bits", "30", "30|63", "Morton code length: 10 or 21 bits per axis"},
-        {"collapse", "sah", "sah|none", "sah: merge subtrees into leaves where SAH prefers (<= max_leaf_size); "
-                                        "none: split down to min_leaf_size triangles"},
-        {"split", "0", "0..1", "triangle splitting before the build (Karras & Aila 2013): at most this fraction "
-                               "of extra references, cut along the Morton grid's planes; 0: none, 0.3: the paper's. "
-                               "Lowers EPO; lowers SAH on closed meshes, raises it with large polygons (docs/builders.md)"},
+        choice_param(&LbvhConfig::bits, "bits", {{"30", detail::MortonBits::k30}, {"63", detail::MortonBits::k63}},
+                     "Morton code length: 10 or 21 bits per axis"),
+        choice_param(&LbvhConfig::collapse_sah, "collapse", {{"sah", true}, {"none", false}},
+                     "sah: merge subtrees into leaves where SAH prefers (<= max_leaf_size); none: split down to "
+                     "min_leaf_size triangles"),
+        number_param(&LbvhConfig::split, "split", 0.f, 1.f,
+                     "triangle splitting before the build (Karras & Aila 2013): at most this fraction of extra "
+                     "references, cut along the Morton grid's planes; 0: none, 0.3: the paper's. Lowers EPO; lowers "
+                     "SAH on closed meshes, raises it with large polygons (docs/builders.md)"),
     },
-    [](ParamReader& r) -> StageFn {
-      LbvhConfig cfg;
-      cfg.bits = r.get_choice("bits", "30", {"30", "63"}) == "63" ? detail::MortonBits::k63 : detail::MortonBits::k30;
-      cfg.collapse_sah = r.get_choice("collapse", "sah", {"sah", "none"}) == "sah";
-      cfg.split = r.get_float("split", 0.f, 0.f, 1.f);
-      return [cfg](Tree& tree, const BuildContext& ctx) {
-        // Writes scene ids directly (in parallel), so no map_refs_to_ids afterwards.
-        if (cfg.split <= 0.f) {
-          LbvhBuilder(ctx.input, ctx.common, cfg).build(tree);
-          return;
-        }
-        // Fragments are coded on the grid their cuts followed, so they land on the
-        // sides of the very planes the hierarchy splits at.
-        const detail::MortonGrid grid = detail::split_grid(ctx.input, cfg.bits);
-        const detail::SplitInput split = detail::split_triangles(ctx.scene, ctx.input, cfg.split, grid);
-        LbvhBuilder(split.input, ctx.common, cfg, &grid).build(tree);
-        tree.spatial_splits = split.fragments > 0;
-      };
-    }});
+    [](const BuildContext& ctx, const LbvhConfig& cfg) { return build_lbvh(ctx.input, cfg, ctx.exec); }));
 
 }  // namespace
 }  // namespace bvhlab

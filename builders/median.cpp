@@ -15,18 +15,12 @@
 // traversal cost. It is not faster to build than binned_sah by much, and lbvh is.
 #include <algorithm>
 
-#include "builders/builder.hpp"
+#include "builders/median.hpp"
 #include "builders/detail/top_down.hpp"
 #include "core/error.hpp"
 
 namespace bvhlab {
 namespace {
-
-enum class MedianMode { kObject, kSpatial };
-
-struct MedianConfig {
-  MedianMode mode = MedianMode::kObject;
-};
 
 class MedianSplitter {
  public:
@@ -77,32 +71,31 @@ class MedianSplitter {
   uint32_t* order_;
 };
 
-void build_median(Tree& tree, const BuildContext& ctx, const MedianConfig& cfg) {
-  const BuildInput& in = ctx.input;
-  tree = Tree{};
-  if (in.size() == 0) return;
-  std::vector<uint32_t> order(in.size());
-  for (uint32_t k = 0; k < in.size(); ++k) order[k] = k;
-  MedianSplitter s(in, ctx.common, cfg.mode, order.data());
-  MedianSplitter::Item root{0, in.size(), s.range_bounds(0, in.size())};
-  detail::build_top_down(s, root, tree.nodes);
-  tree.refs = std::move(order);
-  map_refs_to_ids(tree, in);
+}  // namespace
+
+Tree build_median(const BuildInput& in, const MedianConfig& cfg, Executor& exec) {
+  Tree tree;
+  if (in.size() == 0) return tree;
+  exec.run([&] {
+    std::vector<uint32_t> order(in.size());
+    for (uint32_t k = 0; k < in.size(); ++k) order[k] = k;
+    MedianSplitter s(in, cfg.common, cfg.mode, order.data());
+    MedianSplitter::Item root{0, in.size(), s.range_bounds(0, in.size())};
+    detail::build_top_down(s, root, tree.nodes);
+    tree.refs = std::move(order);
+    map_refs_to_ids(tree, in);
+  });
+  return tree;
 }
 
-BVHLAB_REGISTER(RegistryEntry{
-    "median",
-    false,
-    "object or spatial median split on the longest centroid axis; a no-cost-model baseline",
-    {{"mode", "object", "object|spatial",
-      "object: split at the median triangle; spatial: at the middle of the centroid box (object median if one side is empty)"}},
-    [](ParamReader& r) -> StageFn {
-      MedianConfig cfg;
-      cfg.mode = r.get_choice("mode", "object", {"object", "spatial"}) == "object" ? MedianMode::kObject
-                                                                                   : MedianMode::kSpatial;
-      return [cfg](Tree& tree, const BuildContext& ctx) { build_median(tree, ctx, cfg); };
-    },
-});
+namespace {
+
+BVHLAB_REGISTER(builder_entry<MedianConfig>(
+    "median", "object or spatial median split on the longest centroid axis; a no-cost-model baseline",
+    {choice_param(&MedianConfig::mode, "mode", {{"object", MedianMode::kObject}, {"spatial", MedianMode::kSpatial}},
+                  "object: split at the median triangle; spatial: at the middle of the centroid box (object median "
+                  "if one side is empty)")},
+    [](const BuildContext& ctx, const MedianConfig& cfg) { return build_median(ctx.input, cfg, ctx.exec); }));
 
 }  // namespace
 }  // namespace bvhlab

@@ -16,7 +16,7 @@
 // cheap choice) when the SAH has grown too far.
 #include <tbb/parallel_for.h>
 
-#include "builders/builder.hpp"
+#include "builders/refit.hpp"
 #include "core/error.hpp"
 
 namespace bvhlab {
@@ -77,16 +77,22 @@ void refit(Tree& tree, const Scene& scene) {
   }
 }
 
-BVHLAB_REGISTER(RegistryEntry{
+struct RefitConfig {};
+
+}  // namespace
+
+void refit_pass(Tree& tree, const Scene& target, Executor& exec) {
+  exec.run([&] { refit(tree, target); });
+}
+
+namespace {
+
+BVHLAB_REGISTER(pass_entry<RefitConfig>(
     "refit",
-    true,
     "Refit every box bottom-up to the target scene's vertices (--refit-to), same topology; spatial-split "
     "leaves get their triangles' full boxes. For coherent animation between rebuilds",
-    {},
-    [](ParamReader&) -> StageFn {
-      return [](Tree& tree, const BuildContext& ctx) { refit(tree, ctx.scene); };
-    },
-    true});  // needs a target scene
+    {}, [](Tree& tree, const BuildContext& ctx, const RefitConfig&) { refit_pass(tree, ctx.scene, ctx.exec); },
+    {.needs_target_scene = true}));
 
 }  // namespace
 }  // namespace bvhlab

@@ -26,7 +26,7 @@
 #include <cstdlib>
 #include <limits>
 
-#include "builders/builder.hpp"
+#include "builders/sweep_sah.hpp"
 #include "builders/detail/sah_split.hpp"
 #include "builders/detail/top_down.hpp"
 #include "core/error.hpp"
@@ -138,26 +138,29 @@ class SweepSplitter {
   mutable std::vector<uint8_t> left_side_;
 };
 
-void build_sweep_sah(Tree& tree, const BuildContext& ctx) {
-  const BuildInput& in = ctx.input;
-  tree = Tree{};
-  if (in.size() == 0) return;
-  SweepSplitter s(in, ctx.common);
-  SweepSplitter::Item root{0, in.size(), s.range_bounds(0, in.size())};
-  detail::build_top_down(s, root, tree.nodes);
-  tree.refs = std::move(s.order());
-  map_refs_to_ids(tree, in);
+}  // namespace
+
+Tree build_sweep_sah(const BuildInput& in, const SweepSahConfig& cfg, Executor& exec) {
+  Tree tree;
+  if (in.size() == 0) return tree;
+  exec.run([&] {
+    SweepSplitter s(in, cfg.common);
+    SweepSplitter::Item root{0, in.size(), s.range_bounds(0, in.size())};
+    detail::build_top_down(s, root, tree.nodes);
+    tree.refs = std::move(s.order());
+    map_refs_to_ids(tree, in);
+  });
+  return tree;
 }
 
-BVHLAB_REGISTER(RegistryEntry{
+namespace {
+
+BVHLAB_REGISTER(builder_entry<SweepSahConfig>(
     "sweep_sah",
-    false,
-    "full-sweep SAH over all split positions on 3 presorted axes (Wald, Boulos, Shirley 2007); lowest SAH without spatial splits",
-    {},
-    [](ParamReader&) -> StageFn {
-      return [](Tree& tree, const BuildContext& ctx) { build_sweep_sah(tree, ctx); };
-    },
-});
+    "full-sweep SAH over all split positions on 3 presorted axes (Wald, Boulos, Shirley 2007); lowest SAH without "
+    "spatial splits",
+    {}, [](const BuildContext& ctx, const SweepSahConfig& cfg) { return build_sweep_sah(ctx.input, cfg, ctx.exec); },
+    {.slow = true}));
 
 }  // namespace
 }  // namespace bvhlab

@@ -51,7 +51,7 @@
 #include <bit>
 #include <limits>
 
-#include "builders/builder.hpp"
+#include "builders/treelet.hpp"
 #include "builders/detail/huge_pages.hpp"
 #include "core/error.hpp"
 #include "metrics/sah.hpp"
@@ -63,13 +63,6 @@ namespace {
 // -mpopcnt (the portable release flags) that is a libgcc call, 4% of the pass.
 inline bool one_leaf(uint32_t set) { return (set & (set - 1)) == 0; }
 
-struct TreeletConfig {
-  uint32_t size = 7;        // treelet leaves; the paper's choice: 7 balances quality and 3^n cost
-  uint32_t iterations = 3;  // rounds over the tree; the paper saw little gain after 3
-  bool fixed_gamma = false;  // schedule=fixed: gamma = size every round, as in the paper
-};
-
-constexpr uint32_t kMaxTreeletSize = 10;
 constexpr uint32_t kNone = std::numeric_limits<uint32_t>::max();
 // Improvements below this relative amount are rounding, not a better tree; skipping
 // them avoids rewriting equivalent treelets round after round.
@@ -394,29 +387,31 @@ class TreeletOptimizer {
   tbb::enumerable_thread_specific<Scratch> scratch_;
 };
 
-BVHLAB_REGISTER(RegistryEntry{
+}  // namespace
+
+void treelet_pass(Tree& tree, const CommonConfig& common, const TreeletConfig& cfg, Executor& exec) {
+  if (tree.nodes.size() < 3) return;  // a single leaf: nothing to restructure
+  exec.run([&] {
+    Tree out = TreeletOptimizer(tree, common, cfg).run();
+    if (sah_cost(out, common.ct, common.ci).cost <= sah_cost(tree, common.ct, common.ci).cost) tree = std::move(out);
+  });
+}
+
+namespace {
+
+BVHLAB_REGISTER(pass_entry<TreeletConfig>(
     "treelet",
-    true,
     "Treelet restructuring (Karras & Aila 2013): optimal SAH topology of size-leaf treelets by subset DP, "
     "bottom-up, then SAH leaf collapse; never raises SAH. After lbvh it recovers most of a SAH build's quality",
     {
-        {"size", "7", "3..10", "leaves per treelet; cost grows as 3^size"},
-        {"iterations", "3", "0..20", "rounds; treelet roots need >= gamma triangles; 0: only the leaf collapse"},
-        {"schedule", "double", "double|fixed", "gamma per round: double: size*2^round (the later rounds cost "
-                                               "little); fixed: size every round (the paper's)"},
+        integer_param(&TreeletConfig::size, "size", 3u, kMaxTreeletSize, "leaves per treelet; cost grows as 3^size"),
+        integer_param(&TreeletConfig::iterations, "iterations", 0u, 20u,
+                      "rounds; treelet roots need >= gamma triangles; 0: only the leaf collapse"),
+        choice_param(&TreeletConfig::fixed_gamma, "schedule", {{"double", false}, {"fixed", true}},
+                     "gamma per round: double: size*2^round (the later rounds cost little); fixed: size every round "
+                     "(the paper's)"),
     },
-    [](ParamReader& r) -> StageFn {
-      TreeletConfig cfg;
-      cfg.size = r.get_uint("size", 7, 3, kMaxTreeletSize);
-      cfg.iterations = r.get_uint("iterations", 3, 0, 20);
-      cfg.fixed_gamma = r.get_choice("schedule", "double", {"double", "fixed"}) == "fixed";
-      return [cfg](Tree& tree, const BuildContext& ctx) {
-        if (tree.nodes.size() < 3) return;  // a single leaf: nothing to restructure
-        Tree out = TreeletOptimizer(tree, ctx.common, cfg).run();
-        const float ct = ctx.common.ct, ci = ctx.common.ci;
-        if (sah_cost(out, ct, ci).cost <= sah_cost(tree, ct, ci).cost) tree = std::move(out);
-      };
-    }});
+    [](Tree& tree, const BuildContext& ctx, const TreeletConfig& cfg) { treelet_pass(tree, ctx.common, cfg, ctx.exec); }));
 
 }  // namespace
 }  // namespace bvhlab

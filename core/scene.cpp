@@ -60,6 +60,7 @@ std::string hash_hex(uint64_t h) {
 BuildInput make_build_input(const Scene& scene) {
   BuildInput in;
   in.triangle_count = scene.triangle_count();
+  in.scene = &scene;
   const uint32_t n = scene.included_count();
   in.bounds.reserve(n);
   in.centroids.reserve(n);

@@ -41,6 +41,9 @@ struct BuildInput {
   std::vector<Vec3> centroids;
   std::vector<uint32_t> ids;
   uint32_t triangle_count = 0;  // of the whole scene, excluded ones included
+  // The scene it was made from, for the builders that need the triangles themselves
+  // (spatial splits); it must outlive the input.
+  const Scene* scene = nullptr;
 
   uint32_t size() const { return static_cast<uint32_t>(ids.size()); }
 };

@@ -101,12 +101,13 @@ std::string fmt_rays(double n) {
 std::vector<std::string> default_advise_pipelines(const Scene& scene, bool all, std::vector<std::string>* skipped) {
   std::vector<std::string> out;
   const bool big = scene.included_count() > kAdviseSlowMaxTriangles;
-  for (const std::string& b : Registry::instance().builder_names()) {
-    if (big && !all && (b == "sweep_sah" || b == "embree_high")) {
-      if (skipped) skipped->push_back(b);
+  for (const RegistryEntry& e : Registry::instance().entries()) {
+    if (e.is_pass()) continue;
+    if (big && !all && e.slow) {
+      if (skipped) skipped->push_back(e.name);
       continue;
     }
-    out.push_back(b);
+    out.push_back(e.name);
   }
   for (const char* p : {"lbvh+treelet", "binned_sah+treelet"})
     if (Registry::instance().find("treelet")) out.push_back(p);
@@ -318,8 +319,9 @@ int cmd_advise(const AdviseCliOptions& cli) {
               << std::setw(14) << r.total_ms << (r.cost.cached ? "  (cached)" : "") << "\n";
   }
   for (const RankedPipeline& r : a.ranking)
-    if (r.cost.pipeline.rfind("embree_", 0) == 0) {
-      std::cout << "(embree_*: build ms is the rtcBuildBVH call alone; bvhlab's conversion of its tree is not counted)\n";
+    if (Pipeline::parse(r.cost.pipeline).builder().reference) {
+      std::cout << "(Embree's builders: build ms is the rtcBuildBVH call alone; bvhlab's conversion of its tree is not "
+                   "counted)\n";
       break;
     }
   if (a.crossovers.empty() && !a.ranking.empty())

@@ -206,7 +206,9 @@ CaseResult fork_case(const std::string& scene, const std::string& pipeline, unsi
   return fork_body([&](int fd) { run_case(fd, scene, pipeline, threads); }, timeout_s);
 }
 
-bool is_embree(const std::string& p) { return p.rfind("embree", 0) == 0; }
+// Another library's builder (the registry's `reference`): its failures are reported,
+// not counted against bvhlab.
+bool is_reference(const std::string& pipeline) { return Pipeline::parse(pipeline).builder().reference; }
 
 std::string md_escape(std::string s) {
   for (auto& c : s)
@@ -254,7 +256,7 @@ int cmd_stress(const StressOptions& o) {
       r.j["pipeline"] = p;
       counts[p][r.outcome]++;
       const bool bad = r.outcome != "ok" && r.outcome != "clear-error";
-      if (bad && !is_embree(p)) ++bad_ours;
+      if (bad && !is_reference(p)) ++bad_ours;
       if (!o.quiet && bad) {
         if (progress) std::cerr << "\r\033[K";
         std::cerr << r.outcome << ": " << p << " on " << s << ": " << r.j.value("message", "") << "\n";

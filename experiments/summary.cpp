@@ -9,13 +9,17 @@
 #include <tuple>
 #include <vector>
 
+#include "builders/builder.hpp"
 #include "core/error.hpp"
 
 namespace bvhlab {
 namespace {
 
-// The baseline of every ratio in the table.
-constexpr const char* kBaseline = "embree_medium";
+// The baseline of every ratio in the table (the registry's, embree_medium).
+std::string baseline_name() {
+  const RegistryEntry* e = baseline_entry();
+  return e ? e->name : "";
+}
 
 std::string fixed(double v, int digits) {
   std::ostringstream os;
@@ -50,7 +54,7 @@ struct Row {
 void print_summary(const Json& results, std::ostream& os, bool markdown) {
   std::map<SceneKey, const Json*> base;
   for (const Json& r : results)
-    if (r.value("pipeline", "") == kBaseline && r.contains("sah") && r["build"].contains("embree_call_ms"))
+    if (r.value("pipeline", "") == baseline_name() && r.contains("sah") && r["build"].contains("embree_call_ms"))
       base[key_of(r)] = &r;
 
   std::vector<std::string> head = {"scene",   "pipeline", "thr",      "build ms [min-max]", "Embree call ms",

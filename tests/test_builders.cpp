@@ -147,7 +147,7 @@ void require_valid(const std::string& pipeline, const Scene& scene, unsigned thr
 }
 
 // Embree's own determinism is not ours to promise; see the determinism test below.
-bool is_reference_builder(const std::string& name) { return name.rfind("embree_", 0) == 0; }
+bool is_reference_builder(const std::string& name) { return Registry::instance().find(name)->reference; }
 
 }  // namespace
 
@@ -158,7 +158,11 @@ TEST_CASE("every builder is registered with a summary and documented keys", "[bu
   for (const auto& e : Registry::instance().entries()) {
     INFO(e.name);
     CHECK(!e.summary.empty());
-    for (const auto& p : e.params) CHECK(!p.range.empty());
+    for (const auto& p : e.params) {
+      CHECK(!p.range_text().empty());
+      CHECK(!p.help.empty());
+      CHECK(!p.default_text.empty());
+    }
   }
 }
 
@@ -415,11 +419,12 @@ TEST_CASE("Embree's tree is converted in parallel to the bytes of the serial dep
       for (unsigned threads : {1u, 2u}) {
         INFO(s.name << " embree_" << to_string(q) << " threads " << threads);
         Executor exec(threads);
-        CommonConfig common;
         StageTime time;
-        BuildContext ctx{s, in, common, exec, &time};
-        Tree parallel, serial;
-        exec.run([&] { build_embree(parallel, ctx, q, &serial); });
+        EmbreeConfig cfg;
+        cfg.quality = q;
+        Tree serial;
+        const Tree parallel = build_embree(in, cfg, exec, &time, &serial);
+        const CommonConfig common = cfg.common;
         REQUIRE(encode_tree(parallel, s.triangle_count(), 0) == encode_tree(serial, s.triangle_count(), 0));
         REQUIRE(check_tree(parallel, s, common.max_leaf_size).empty());
         if (s.included_count() == 0) continue;

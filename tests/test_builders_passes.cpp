@@ -9,6 +9,8 @@
 #include <random>
 
 #include "builders/builder.hpp"
+#include "builders/refit.hpp"
+#include "builders/treelet.hpp"
 #include "builders/detail/morton.hpp"
 #include "builders/detail/radix_sort.hpp"
 #include "core/error.hpp"
@@ -314,14 +316,7 @@ TEST_CASE("treelet keeps the references of spatial-split trees", "[builders][tre
   const Tree base = doubled_refs(Pipeline::parse("lbvh:max_leaf_size=4").run(s, in, exec));
   require_valid(base, s, 8);
   Tree t = base;
-  const Pipeline treelet = Pipeline::parse("lbvh:max_leaf_size=8+treelet");  // supplies common config
-  CommonConfig common = treelet.common();
-  const RegistryEntry* e = Registry::instance().find("treelet");
-  REQUIRE(e);
-  ParamReader r("treelet", {}, e->params);
-  const StageFn fn = e->configure(r);
-  BuildContext ctx{s, in, common, exec};
-  exec.run([&] { fn(t, ctx); });
+  treelet_pass(t, CommonConfig{}, TreeletConfig{}, exec);  // max_leaf_size 8 (the default)
   REQUIRE(t.spatial_splits);
   require_valid(t, s, 8);
   CHECK(sah(t) <= sah(base));
@@ -386,13 +381,7 @@ TEST_CASE("refit gives spatial-split leaves their full triangle boxes", "[builde
   Tree t = original;
   const BuildInput in = make_build_input(b);
   Executor exec(2);
-  CommonConfig common;
-  const RegistryEntry* e = Registry::instance().find("refit");
-  REQUIRE(e);
-  ParamReader r("refit", {}, e->params);
-  const StageFn fn = e->configure(r);
-  BuildContext ctx{b, in, common, exec};
-  exec.run([&] { fn(t, ctx); });
+  refit_pass(t, b, exec);
   REQUIRE(t.spatial_splits);
   require_valid(t, b, 8);
   require_refit_of(t, original, b);

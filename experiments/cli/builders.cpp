@@ -1,20 +1,29 @@
-// `bvhlab builders`: every builder and pass with its parameters and defaults.
+// `bvhlab builders [--json]`: every builder and pass with its parameters, defaults,
+// ranges and properties, from the one registry.
 #include <iomanip>
 #include <iostream>
+#include <memory>
 
 #include "builders/builder.hpp"
 #include "experiments/cli/common.hpp"
+#include "experiments/report.hpp"
 
 namespace bvhlab::cli {
 
 void add_builders(Commands& c) {
   Command& cmd = c.add("builders", "every builder and pass, with its parameters and defaults");
-  cmd.run = [] {
+  auto json = std::make_shared<bool>(false);
+  cmd.app->add_flag("--json", *json, "as JSON (bvhlab.builders/1): kinds, properties, typed parameters");
+  cmd.run = [json] {
+    if (*json) {
+      write_json("-", Registry::instance().to_json());
+      return 0;
+    }
     for (const RegistryEntry& e : Registry::instance().entries()) {
-      std::cout << (e.is_pass ? "pass    " : "builder ") << e.name << "\n    " << e.summary << "\n";
-      for (const ParamSpec& p : e.params)
-        std::cout << "    " << std::left << std::setw(16) << p.name << " default " << std::setw(8) << p.default_value
-                  << " range " << std::setw(16) << p.range << " " << p.doc << "\n";
+      std::cout << (e.is_pass() ? "pass    " : "builder ") << e.name << "\n    " << e.summary << "\n";
+      for (const ParamInfo& p : e.params)
+        std::cout << "    " << std::left << std::setw(16) << p.name << " default " << std::setw(8) << p.default_text
+                  << " range " << std::setw(16) << p.range_text() << " " << p.help << "\n";
     }
     return 0;
   };

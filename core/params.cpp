@@ -1,0 +1,114 @@
+// The one parser of stage and scene parameters: see params.hpp.
+#include "core/params.hpp"
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <sstream>
+
+#include "core/error.hpp"
+
+namespace bvhlab {
+namespace {
+
+std::string trim(const std::string& s) {
+  const auto b = s.find_first_not_of(" \t");
+  if (b == std::string::npos) return "";
+  return s.substr(b, s.find_last_not_of(" \t") - b + 1);
+}
+
+std::string join(const std::vector<std::string>& v, const std::string& sep) {
+  std::string s;
+  for (size_t i = 0; i < v.size(); ++i) s += (i ? sep : "") + v[i];
+  return s;
+}
+
+// The whole text as a number: a leading '+' allowed, nothing after it.
+bool parse_number(const std::string& text, double& out) {
+  const char* b = text.data();
+  const char* e = b + text.size();
+  if (b != e && *b == '+') ++b;
+  if (b == e) return false;
+  auto [p, ec] = std::from_chars(b, e, out);
+  return ec == std::errc() && p == e;
+}
+
+}  // namespace
+
+std::string format_number(double v) {
+  std::ostringstream os;
+  os << v;
+  return os.str();
+}
+
+std::string ParamInfo::range_text() const {
+  if (type == ParamType::Choice) return join(choices, "|");
+  return format_number(lo) + ".." + (hi_text.empty() ? format_number(hi) : hi_text);
+}
+
+std::map<std::string, std::string> split_key_values(const std::string& text, const std::string& owner) {
+  std::map<std::string, std::string> kv;
+  std::stringstream ss(text);
+  std::string item;
+  while (std::getline(ss, item, ',')) {
+    item = trim(item);
+    const auto eq = item.find('=');
+    if (item.empty() || eq == std::string::npos || eq == 0)
+      throw InputError(owner + ": parameter '" + item + "' is not of the form key=value");
+    const std::string k = trim(item.substr(0, eq));
+    if (kv.count(k)) throw InputError(owner + ": key '" + k + "' given twice");
+    kv[k] = trim(item.substr(eq + 1));
+  }
+  return kv;
+}
+
+ParamReader::ParamReader(std::string owner, std::map<std::string, std::string> values)
+    : owner_(std::move(owner)), values_(std::move(values)) {}
+
+const std::string* ParamReader::take(const std::string& key) {
+  auto it = values_.find(key);
+  if (it == values_.end()) return nullptr;
+  used_[key] = true;
+  return &it->second;
+}
+
+double ParamReader::number(const ParamInfo& p) { return number(p, p.hi); }
+
+double ParamReader::number(const ParamInfo& p, double hi) {
+  double v = 0;
+  const std::string* s = take(p.name);
+  const std::string& text = s ? *s : p.default_text;
+  const bool integer = p.type == ParamType::Integer;
+  const bool ok = parse_number(text, v) && std::isfinite(v) && v >= p.lo && v <= hi && (!integer || v == std::floor(v));
+  if (!ok) {
+    ParamInfo shown = p;
+    shown.hi = hi;
+    shown.hi_text.clear();
+    throw InputError(owner_ + ": " + p.name + "=" + text + " is not valid; expected " +
+                     (integer ? "an integer in " : "a number in ") + shown.range_text());
+  }
+  if (integer) resolved_[p.name] = static_cast<uint64_t>(v);
+  else resolved_[p.name] = static_cast<float>(v);
+  return v;
+}
+
+std::string ParamReader::choice(const ParamInfo& p) {
+  const std::string* s = take(p.name);
+  const std::string v = s ? *s : p.default_text;
+  if (std::find(p.choices.begin(), p.choices.end(), v) == p.choices.end())
+    throw InputError(owner_ + ": " + p.name + "=" + v + " is not valid; expected one of " + p.range_text());
+  resolved_[p.name] = v;
+  return v;
+}
+
+void ParamReader::finish(const std::vector<ParamInfo>& all) const {
+  for (const auto& [k, v] : values_) {
+    if (used_.count(k)) continue;
+    std::vector<std::string> valid;
+    for (const ParamInfo& p : all) valid.push_back(p.name);
+    throw InputError(owner_ + ": unknown key '" + k + "'; " +
+                     (valid.empty() ? "it takes no parameters" : "valid keys: " + join(valid, ", ")));
+  }
+}
+
+}  // namespace bvhlab
