@@ -1,0 +1,47 @@
+// .om, OpenMesh's own binary format. It stores halfedge topology and OpenMesh's OM
+// reader insists on a real kernel, so the file is read into a PolyMesh (in an
+// isolated child, as every OpenMesh read) and its faces are fanned in face order.
+#include <OpenMesh/Core/IO/MeshIO.hh>
+#include <OpenMesh/Core/Mesh/PolyMesh_ArrayKernelT.hh>
+
+#include <cstring>
+
+#include "datasets/mesh_detail.hpp"
+
+namespace bvhlab::mesh_detail {
+
+Scene read_om(const std::string& path, const std::string& data) {
+  // Header: 'O' 'M', mesh type, version, then u32 vertex, face and edge counts.
+  if (data.size() < 16 || data[0] != 'O' || data[1] != 'M' ||
+      (data[2] != 'T' && data[2] != 'Q' && data[2] != 'P'))
+    fail(path, "is not an OpenMesh .om file (bad magic)");
+  for (int k = 0; k < 3; ++k) {
+    uint32_t n;
+    std::memcpy(&n, data.data() + 4 + 4 * k, 4);
+    if (n > data.size()) fail(path, "wrong counts: .om header declares more elements than the file can hold");
+  }
+  ReadResult r = run_isolated(path, data.size(), [&] {
+    OpenMesh::PolyMesh_ArrayKernelT<> mesh;
+    OpenMesh::IO::Options opt;
+    if (!OpenMesh::IO::read_mesh(mesh, path, opt)) fail(path, "OpenMesh could not read it (malformed .om file)");
+    std::vector<Vec3> pts;
+    pts.reserve(mesh.n_vertices());
+    for (auto vh : mesh.vertices()) {
+      auto p = mesh.point(vh);
+      pts.push_back({p[0], p[1], p[2]});
+    }
+    ReadResult res;
+    std::vector<uint32_t> idx;
+    for (auto fh : mesh.faces()) {
+      idx.clear();
+      for (auto vh : mesh.fv_range(fh)) idx.push_back(static_cast<uint32_t>(vh.idx()));
+      if (idx.size() >= 3) fan(pts, idx.data(), idx.size(), res.triangles);
+    }
+    return res;
+  });
+  Scene s;
+  s.triangles = std::move(r.triangles);
+  return s;
+}
+
+}  // namespace bvhlab::mesh_detail

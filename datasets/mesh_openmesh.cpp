@@ -1,0 +1,241 @@
+// OpenMesh's readers, for the formats bvhlab does not parse itself (OBJ, binary PLY,
+// binary OFF, and .om through datasets/mesh_om.cpp), into SoupImporter: a
+// BaseImporter that records raw vertices and polygons and never builds halfedge
+// connectivity, so non-manifold files keep every face in file order.
+//
+// Each read runs in a forked child under a deadline (run_isolated), so a garbage
+// file is one InputError line, never an OpenMesh message, an assert or a hang.
+#include <OpenMesh/Core/IO/MeshIO.hh>
+#include <OpenMesh/Core/IO/importer/BaseImporter.hh>
+
+#include <fcntl.h>
+#include <poll.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <chrono>
+#include <cstring>
+#include <mutex>
+
+#include "core/error.hpp"
+#include "datasets/mesh_detail.hpp"
+
+namespace bvhlab::mesh_detail {
+namespace {
+
+// OpenMesh writes its diagnostics to omerr/omlog/omout; users should see only our
+// line. Its readers also keep per-reader state (the OBJ reader's materials), so
+// reads are serialised.
+std::mutex& openmesh_mutex() {
+  static std::mutex m;
+  static std::once_flag once;
+  std::call_once(once, [] {
+    omerr().disable();
+    omlog().disable();
+    omout().disable();
+  });
+  return m;
+}
+
+// ---------------------------------------------------------------------------------
+// OpenMesh importer that keeps a soup.
+
+class SoupImporter final : public OpenMesh::IO::BaseImporter {
+ public:
+  using VH = OpenMesh::VertexHandle;
+  using FH = OpenMesh::FaceHandle;
+  using HH = OpenMesh::HalfedgeHandle;
+
+  VH add_vertex(const OpenMesh::Vec3f& p) override {
+    pts_.push_back({p[0], p[1], p[2]});
+    return VH(static_cast<int>(pts_.size() - 1));
+  }
+  VH add_vertex(const OpenMesh::Vec3d& p) override {
+    pts_.push_back({static_cast<float>(p[0]), static_cast<float>(p[1]), static_cast<float>(p[2])});
+    return VH(static_cast<int>(pts_.size() - 1));
+  }
+  VH add_vertex() override { return add_vertex(OpenMesh::Vec3f(0.f, 0.f, 0.f)); }
+  void set_point(VH vh, const OpenMesh::Vec3f& p) override {
+    if (vh.idx() >= 0 && size_t(vh.idx()) < pts_.size()) pts_[vh.idx()] = {p[0], p[1], p[2]};
+  }
+  // Faces are kept as indices and resolved in triangles(): a PLY file may list its
+  // face element before its vertex element.
+  FH add_face(const VHandles& v) override {
+    if (v.size() < 3) return FH();  // not a polygon; OpenMesh's own kernels refuse it too
+    poly_start_.push_back(static_cast<uint32_t>(indices_.size()));
+    for (VH h : v) {
+      if (h.idx() < 0) bad_index_ = true;
+      indices_.push_back(static_cast<uint32_t>(h.idx()));
+    }
+    return FH(static_cast<int>(poly_start_.size() - 1));
+  }
+  FH add_face(HH) override { return FH(); }
+  HH add_edge(VH, VH) override { return HH(); }
+
+  // Attributes a soup has no use for.
+  void add_face_texcoords(FH, VH, const std::vector<OpenMesh::Vec2f>&) override {}
+  void add_face_texcoords(FH, VH, const std::vector<OpenMesh::Vec3f>&) override {}
+  void set_face_texindex(FH, int) override {}
+  void set_halfedge(VH, HH) override {}
+  void set_normal(VH, const OpenMesh::Vec3f&) override {}
+  void set_normal(VH, const OpenMesh::Vec3d&) override {}
+  void set_color(VH, const OpenMesh::Vec3uc&) override {}
+  void set_color(VH, const OpenMesh::Vec4uc&) override {}
+  void set_color(VH, const OpenMesh::Vec3f&) override {}
+  void set_color(VH, const OpenMesh::Vec4f&) override {}
+  void set_texcoord(VH, const OpenMesh::Vec2f&) override {}
+  void set_status(VH, const OpenMesh::Attributes::StatusInfo&) override {}
+  void set_next(HH, HH) override {}
+  void set_face(HH, FH) override {}
+  void request_face_texcoords2D() override {}
+  void set_texcoord(HH, const OpenMesh::Vec2f&) override {}
+  void set_texcoord(VH, const OpenMesh::Vec3f&) override {}
+  void set_texcoord(HH, const OpenMesh::Vec3f&) override {}
+  void set_status(HH, const OpenMesh::Attributes::StatusInfo&) override {}
+  void set_color(OpenMesh::EdgeHandle, const OpenMesh::Vec3uc&) override {}
+  void set_color(OpenMesh::EdgeHandle, const OpenMesh::Vec4uc&) override {}
+  void set_color(OpenMesh::EdgeHandle, const OpenMesh::Vec3f&) override {}
+  void set_color(OpenMesh::EdgeHandle, const OpenMesh::Vec4f&) override {}
+  void set_status(OpenMesh::EdgeHandle, const OpenMesh::Attributes::StatusInfo&) override {}
+  void set_normal(FH, const OpenMesh::Vec3f&) override {}
+  void set_normal(FH, const OpenMesh::Vec3d&) override {}
+  void set_color(FH, const OpenMesh::Vec3uc&) override {}
+  void set_color(FH, const OpenMesh::Vec4uc&) override {}
+  void set_color(FH, const OpenMesh::Vec3f&) override {}
+  void set_color(FH, const OpenMesh::Vec4f&) override {}
+  void set_status(FH, const OpenMesh::Attributes::StatusInfo&) override {}
+  void add_texture_information(int, std::string) override {}
+
+  size_t n_vertices() const override { return pts_.size(); }
+  size_t n_faces() const override { return poly_start_.size(); }
+  size_t n_edges() const override { return 0; }
+
+  // The fanned triangles, or an error message naming what is wrong.
+  std::string triangles(std::vector<Triangle>& out) const {
+    if (bad_index_) return "a face refers to a vertex that does not exist";
+    return fan_polygons(pts_, indices_, poly_start_, out);
+  }
+
+ private:
+  std::vector<Vec3> pts_;
+  std::vector<uint32_t> indices_;
+  std::vector<uint32_t> poly_start_;
+  bool bad_index_ = false;
+};
+
+bool write_all(int fd, const void* data, size_t n) {
+  const char* p = static_cast<const char*>(data);
+  while (n > 0) {
+    ssize_t w = ::write(fd, p, n);
+    if (w < 0 && errno == EINTR) continue;
+    if (w <= 0) return false;
+    p += w;
+    n -= size_t(w);
+  }
+  return true;
+}
+
+}  // namespace
+
+// Debian builds OpenMesh with assertions on, and its readers trust what they read:
+// fuzzing found a damaged .om aborting in the OM reader, a damaged OBJ face line
+// aborting in the OBJ reader, and ASCII PLY garbage looping for ever. Headers are
+// checked here, but a reader's whole grammar cannot be without rewriting it, so
+// every OpenMesh read runs in a forked child that sends the soup back through a
+// pipe, under a deadline: an abort or a hang there is one InputError here.
+ReadResult run_isolated(const std::string& path, size_t file_size, const std::function<ReadResult()>& read) {
+  std::lock_guard<std::mutex> lock(openmesh_mutex());
+  int fds[2];
+  if (::pipe(fds) != 0) fail(path, std::string("cannot create a pipe: ") + std::strerror(errno));
+  const pid_t pid = ::fork();
+  if (pid < 0) {
+    ::close(fds[0]);
+    ::close(fds[1]);
+    fail(path, std::string("cannot fork: ") + std::strerror(errno));
+  }
+  if (pid == 0) {
+    // Child: OpenMesh's assertion messages must not reach the user either, and a
+    // crash must end the child, not run a handler the parent installed (a test
+    // framework's would report the parent's test as failed from here).
+    ::close(fds[0]);
+    int devnull = ::open("/dev/null", O_WRONLY);
+    if (devnull >= 0) {
+      ::dup2(devnull, STDOUT_FILENO);
+      ::dup2(devnull, STDERR_FILENO);
+    }
+    for (int sig : {SIGABRT, SIGSEGV, SIGBUS, SIGFPE, SIGILL}) ::signal(sig, SIG_DFL);
+    int status = 1;
+    try {
+      ReadResult r = read();
+      const uint64_t head[4] = {0, r.faces, r.vertices, r.triangles.size()};
+      if (write_all(fds[1], head, sizeof head) &&
+          write_all(fds[1], r.triangles.data(), r.triangles.size() * sizeof(Triangle)))
+        status = 0;
+    } catch (const InputError& e) {
+      const std::string msg = e.what();
+      const uint64_t head[4] = {1, msg.size(), 0, 0};
+      if (write_all(fds[1], head, sizeof head) && write_all(fds[1], msg.data(), msg.size())) status = 0;
+    } catch (...) {
+    }
+    ::_exit(status);  // never run the parent's exit handlers or destructors
+  }
+  ::close(fds[1]);
+  // Generous: conference.obj (12 MB) reads in about half a second.
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10 + file_size / (1 << 20));
+  std::string bytes;
+  bool timed_out = false;
+  char buf[1 << 16];
+  for (;;) {
+    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
+    if (left.count() <= 0) { timed_out = true; break; }
+    pollfd pfd{fds[0], POLLIN, 0};
+    int pr = ::poll(&pfd, 1, int(std::min<int64_t>(left.count(), 1000)));
+    if (pr < 0 && errno == EINTR) continue;
+    if (pr == 0) continue;
+    ssize_t r = ::read(fds[0], buf, sizeof buf);
+    if (r > 0) { bytes.append(buf, size_t(r)); continue; }
+    if (r < 0 && errno == EINTR) continue;
+    break;
+  }
+  ::close(fds[0]);
+  if (timed_out) ::kill(pid, SIGKILL);
+  int status = 0;
+  while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {}
+  if (timed_out) fail(path, "OpenMesh did not finish reading it (malformed file?)");
+  if (WIFSIGNALED(status)) fail(path, "is malformed (OpenMesh's reader aborted on it)");
+  uint64_t head[4] = {};
+  if (!WIFEXITED(status) || WEXITSTATUS(status) != 0 || bytes.size() < sizeof head)
+    fail(path, "OpenMesh could not read it (malformed file)");
+  std::memcpy(head, bytes.data(), sizeof head);
+  if (head[0] == 1) throw InputError(bytes.substr(sizeof head, head[1]));
+  if (bytes.size() != sizeof head + head[3] * sizeof(Triangle)) fail(path, "OpenMesh could not read it (malformed file)");
+  ReadResult r;
+  r.faces = head[1];
+  r.vertices = head[2];
+  r.triangles.resize(head[3]);
+  // An empty vector's data() may be null, and memcpy to null is undefined even for 0
+  // bytes (UBSan, tests/test_fuzz.cpp).
+  if (head[3] > 0)
+    std::memcpy(static_cast<void*>(r.triangles.data()), bytes.data() + sizeof head, head[3] * sizeof(Triangle));
+  return r;
+}
+
+ReadResult read_with_openmesh(const std::string& path, size_t file_size, bool binary) {
+  return run_isolated(path, file_size, [&] {
+    SoupImporter imp;
+    OpenMesh::IO::Options opt;
+    if (binary) opt += OpenMesh::IO::Options::Binary;
+    if (!OpenMesh::IO::IOManager().read(path, imp, opt))
+      fail(path, "OpenMesh could not read it (malformed or unsupported file)");
+    ReadResult r;
+    if (std::string err = imp.triangles(r.triangles); !err.empty()) fail(path, err);
+    r.faces = imp.n_faces();
+    r.vertices = imp.n_vertices();
+    return r;
+  });
+}
+
+}  // namespace bvhlab::mesh_detail
