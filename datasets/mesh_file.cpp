@@ -2,7 +2,7 @@
 //
 // load_mesh_file picks the reader by extension, one file per format:
 //   datasets/mesh_off.cpp  text OFF parsed here, binary OFF checked then read by OpenMesh
-//   datasets/mesh_obj.cpp  OBJ
+//   datasets/mesh_obj.cpp  OBJ parsed here
 //   datasets/mesh_ply.cpp  header checked for all; ASCII bodies parsed here, binary by OpenMesh
 //   datasets/mesh_stl.cpp  ASCII and binary STL parsed here
 //   datasets/mesh_om.cpp   .om through OpenMesh's PolyMesh
@@ -106,7 +106,8 @@ std::string fan_polygons(const std::vector<Vec3>& pts, const std::vector<uint32_
     if (i >= pts.size())
       return "a face refers to vertex " + std::to_string(i) + " but there are only " + std::to_string(pts.size());
   out.clear();
-  out.reserve(indices.size());
+  // Exact: a polygon of n corners fans into n - 2 triangles (callers pass only n >= 3).
+  out.reserve(indices.size() >= 2 * starts.size() ? indices.size() - 2 * starts.size() : 0);
   for (size_t f = 0; f < starts.size(); ++f) {
     const size_t b = starts[f], e = f + 1 < starts.size() ? starts[f + 1] : indices.size();
     fan(pts, indices.data() + b, e - b, out);

@@ -1,4 +1,4 @@
-// OpenMesh's readers, for the formats bvhlab does not parse itself (OBJ, binary PLY,
+// OpenMesh's readers, for the formats bvhlab does not parse itself (binary PLY,
 // binary OFF, and .om through datasets/mesh_om.cpp), into SoupImporter: a
 // BaseImporter that records raw vertices and polygons and never builds halfedge
 // connectivity, so non-manifold files keep every face in file order.
@@ -142,7 +142,8 @@ bool write_all(int fd, const void* data, size_t n) {
 
 // Debian builds OpenMesh with assertions on, and its readers trust what they read:
 // fuzzing found a damaged .om aborting in the OM reader, a damaged OBJ face line
-// aborting in the OBJ reader, and ASCII PLY garbage looping for ever. Headers are
+// aborting in the OBJ reader (OBJ is now parsed by datasets/mesh_obj.cpp), and ASCII
+// PLY garbage looping for ever (ASCII PLY too, datasets/mesh_ply.cpp). Headers are
 // checked here, but a reader's whole grammar cannot be without rewriting it, so
 // every OpenMesh read runs in a forked child that sends the soup back through a
 // pipe, under a deadline: an abort or a hang there is one InputError here.

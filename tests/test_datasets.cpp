@@ -8,6 +8,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <bit>
 #include <cmath>
 #include <cstdlib>
@@ -18,6 +19,8 @@
 #include <sstream>
 #include <optional>
 #include <string>
+#include <tuple>
+#include <utility>
 
 #include "core/error.hpp"
 #include "core/scene.hpp"
@@ -143,12 +146,18 @@ TEST_CASE("builtin_scenes lists every cgal mesh and every proc scene", "[dataset
 
 TEST_CASE("shared scenes have their exact triangle counts", "[datasets][shared]") {
   if (!fs::is_directory(kShared)) { WARN("no " << kShared << "; skipped"); return; }
-  const std::pair<const char*, uint32_t> expected[] = {
-      {"conference.obj", 331179}, {"sibenik.obj", 75284}, {"sponza.obj", 66454}, {"classroom.obj", 103832}};
-  for (const auto& [file, count] : expected) {
+  // The hashes are those OpenMesh's OBJ reader gave before bvhlab read OBJ itself:
+  // the same triangles, in the same order, with the same float values.
+  const std::tuple<const char*, uint32_t, uint64_t> expected[] = {{"conference.obj", 331179, 0x48741758283c8287ull},
+                                                                  {"sibenik.obj", 75284, 0x16d67f3ac3d08186ull},
+                                                                  {"sponza.obj", 66454, 0x698b1729a0bf0e9full},
+                                                                  {"classroom.obj", 103832, 0xb25e95f5c995bb2cull}};
+  for (const auto& [file, count, hash] : expected) {
     INFO(file);
     Scene s = load_scene(kShared + "/" + file, true);
     CHECK(s.triangle_count() == count);
+    CHECK(s.excluded.empty());
+    CHECK(hash_hex(scene_hash(s)) == hash_hex(hash));
   }
 }
 
@@ -167,8 +176,9 @@ TEST_CASE("bad files throw InputError naming the file", "[datasets][corpus]") {
   CHECK_THAT(load_error(kCorpus + "/wrong_counts.off"), Catch::Contains("wrong counts"));
   CHECK_THAT(load_error(kCorpus + "/huge_counts.off"), Catch::Contains("wrong counts"));
   CHECK_THAT(load_error(kCorpus + "/empty.off"), Catch::Contains("empty"));
-  // OpenMesh's OBJ reader asserts (aborts) on this one; the read runs in a child process.
-  CHECK_THAT(load_error(kCorpus + "/openmesh_assert.obj"), Catch::Contains("malformed"));
+  // OpenMesh's OBJ reader asserted (aborted) on this one; bvhlab's own names the line.
+  CHECK_THAT(load_error(kCorpus + "/openmesh_assert.obj"),
+             Catch::Contains("malformed") && Catch::Contains("line 6") && Catch::Contains("'/1'"));
   CHECK_THAT(load_error(kCorpus + "/does_not_exist.off"), Catch::Contains("No such file"));
   CHECK_THAT(load_error(kCorpus), Catch::Contains("unknown scene extension"));
 
@@ -219,9 +229,8 @@ TEST_CASE("every file format reads as a soup in file order", "[datasets]") {
     CHECK(s.triangles[1].v2 == Vec3(0, 1, 0));
     CHECK(s.triangles[2].v0 == Vec3(0, 0, 1));
     CHECK_THAT(load_error(dir.write("bad.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n")), Catch::Contains("bad.obj"));
-    CHECK_THAT(load_error(dir.write("nan.obj", "v nan 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")),
-               Catch::Contains("nan.obj"));
     CHECK_THAT(load_error(dir.write("nofaces.obj", "v 0 0 0\n")), Catch::Contains("no faces"));
+    // The OBJ rules in detail: the "[obj]" test cases below.
   }
   SECTION("PLY ascii") {
     const std::string ply =
@@ -302,6 +311,202 @@ TEST_CASE("every file format reads as a soup in file order", "[datasets]") {
     Scene h = load_scene(dir.write("h.off", "4OFF 3 1 0\n0 0 0 1\n2 0 0 2\n0 4 0 2\n3 0 1 2\n"), true);
     CHECK(h.triangles[0].v2 == Vec3(0, 2, 0));
   }
+}
+
+TEST_CASE("OBJ: every polygon fans in file order with repeated corners and degenerate triangles kept",
+          "[datasets][obj]") {
+  TempDir dir;
+  // 65 vertices, then one face over all of them that closes on vertex 1 again: 66
+  // corners, 64 fan triangles (OpenMesh's reader dropped the repeated corner: 63).
+  const int n = 65;
+  auto p = [](int obj_number) {
+    const float i = float(obj_number - 1);
+    return Vec3(i, i * i, 0);
+  };
+  std::string obj, off = "OFF\n" + std::to_string(n) + " 3 0\n";
+  for (int i = 1; i <= n; ++i) {
+    const Vec3 v = p(i);
+    const std::string xyz = std::to_string(int(v.x)) + " " + std::to_string(int(v.y)) + " 0\n";
+    obj += "v " + xyz;
+    off += xyz;
+  }
+  obj += "o ring\nf";
+  off += "66";
+  for (int i = 1; i <= n; ++i) obj += " " + std::to_string(i), off += " " + std::to_string(i - 1);
+  obj += " 1\n";
+  off += " 0\n";
+  // A triangle that repeats a vertex is one degenerate triangle; a pentagon that
+  // repeats one in the middle still gives its three. In another group: all merged.
+  obj += "g second\nf 1 1 2\nf 1 2 3 2 4\n";
+  off += "3 0 0 1\n5 0 1 2 1 3\n";
+  const Scene s = load_scene(dir.write("ring.obj", obj), true);
+  REQUIRE(s.triangle_count() == 64 + 1 + 3);
+  CHECK(s.excluded.empty());
+  for (int k = 0; k < 64; ++k) {
+    INFO("fan triangle " << k);
+    CHECK(s.triangles[k].v0 == p(1));
+    CHECK(s.triangles[k].v1 == p(k + 2));
+    CHECK(s.triangles[k].v2 == p(k == 63 ? 1 : k + 3));
+  }
+  CHECK(s.triangles[64].v0 == p(1));
+  CHECK(s.triangles[64].v1 == p(1));
+  CHECK(s.triangles[64].v2 == p(2));
+  const int pentagon[3][3] = {{1, 2, 3}, {1, 3, 2}, {1, 2, 4}};
+  for (int k = 0; k < 3; ++k) {
+    CHECK(s.triangles[65 + k].v0 == p(pentagon[k][0]));
+    CHECK(s.triangles[65 + k].v1 == p(pentagon[k][1]));
+    CHECK(s.triangles[65 + k].v2 == p(pentagon[k][2]));
+  }
+  // The same polygons written as OFF give the same soup, bit for bit.
+  const Scene o = load_scene(dir.write("ring.off", off), true);
+  CHECK(o.triangle_count() == s.triangle_count());
+  CHECK(scene_hash(o) == scene_hash(s));
+}
+
+TEST_CASE("OBJ: non-finite and out-of-range coordinates are kept and their triangles excluded",
+          "[datasets][obj]") {
+  TempDir dir;
+  const std::string obj =
+      "v 0 0 0\n"
+      "v nan 1 0\n"     // 2
+      "v 0 1 0\n"       // 3
+      "v 1e40 0 0\n"    // 4: beyond float: +inf
+      "v -1e40 0 0\n"   // 5: -inf
+      "v 1 INF 0\n"     // 6
+      "v 1e-50 1 0\n"   // 7: below float: 0
+      "v 1 1 1 1\n"     // 8: w is ignored
+      "f 1 3 7\n"       // triangle 0
+      "f 1 2 3\n"       // 1: nan
+      "f 1 3 4 5\n"     // 2, 3: +inf, then -inf
+      "f 7 8 3\n"       // 4
+      "f 6 7 8\n";      // 5: inf
+  const std::string path = dir.write("nonfinite.obj", obj);
+  const Scene s = load_scene(path, true);
+  REQUIRE(s.triangle_count() == 6);  // OpenMesh's reader skipped the nan line and failed
+  CHECK(s.excluded == std::vector<uint32_t>{1, 2, 3, 5});
+  CHECK(std::isnan(s.triangles[1].v1.x));
+  CHECK(s.triangles[2].v2.x == INFINITY);
+  CHECK(s.triangles[3].v2.x == -INFINITY);
+  CHECK(s.triangles[5].v0.y == INFINITY);
+  CHECK(s.triangles[0].v2 == Vec3(0, 1, 0));
+  CHECK(!std::signbit(s.triangles[0].v2.x));
+  CHECK(s.triangles[4].v1 == Vec3(1, 1, 1));
+  CHECK(s.bounds() == Aabb{{0, 0, 0}, {1, 1, 1}});
+
+  std::ostringstream captured;
+  std::streambuf* old = std::cerr.rdbuf(captured.rdbuf());
+  load_scene(path);
+  std::cerr.rdbuf(old);
+  const std::string warning = captured.str();
+  CHECK_THAT(warning, Catch::Contains("4 of 6 triangles") && Catch::Contains("nonfinite.obj"));
+  CHECK(std::count(warning.begin(), warning.end(), '\n') == 1);
+}
+
+TEST_CASE("OBJ: corners v v/t v//n v/t/n with relative and forward indices; bad faces name file and line",
+          "[datasets][obj]") {
+  TempDir dir;
+  const std::string ok =
+      "v 0 0 0\nv 1 0 0\nvt 0 0\nvn 0 0 1\nv 0 1 0\n"
+      "f 1 2 3\nf 1/1 2/1 3/1\nf 1//1 2//1 3//1\nf 1/1/1 2/1/1 3/1/1\n"
+      "f -3 -2 -1\nf -3/1 -2//1 -1/1/1\n"
+      "f 1 2 4\n"  // vertex 4 is defined on the next line
+      "v 1 1 0\n";
+  const Scene s = load_scene(dir.write("corners.obj", ok), true);
+  REQUIRE(s.triangle_count() == 7);
+  for (uint32_t k = 0; k < 6; ++k) {
+    INFO("triangle " << k);
+    CHECK(s.triangles[k].v0 == Vec3(0, 0, 0));
+    CHECK(s.triangles[k].v1 == Vec3(1, 0, 0));
+    CHECK(s.triangles[k].v2 == Vec3(0, 1, 0));
+  }
+  CHECK(s.triangles[6].v2 == Vec3(1, 1, 0));
+
+  // The message the user report asked for, exactly: OBJ's 1-based numbers and line.
+  const std::string five = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nv 0 0 1\n";
+  const std::string x = dir.write("x.obj", five + "# filler\n\ng a\ns 1\nvt 0 0\nvn 0 0 1\nf 1 2 7\n");
+  CHECK(load_error(x) == x + ": line 12: face refers to vertex 7 but only 5 are defined");
+
+  // Each bad face on line 6, after the five vertices.
+  const std::pair<const char*, const char*> bad[] = {
+      {"f 1 2", "a polygon needs at least 3"},
+      {"f", "a polygon needs at least 3"},
+      {"f 1 2 3 extra", "'extra' is malformed"},  // OpenMesh read these two as triangles
+      {"f 1 2 3.5", "'3.5' is malformed"},
+      {"f 0 1 2", "vertex 0, but OBJ numbers vertices from 1"},
+      {"f 1 -0 2", "vertex -0, but OBJ numbers vertices from 1"},
+      {"f 1 2 6", "vertex 6 but only 5 are defined"},
+      {"f 1 2 -6", "vertex -6 but only 5 are defined before it"},
+      {"f 1 2 99999999999999999999999", "but only 5 are defined"},
+      {"f /1 /1 /1", "'/1' is malformed"},
+      {"f 1/ 2/ 3/", "'1/' is malformed"},
+      {"f 1// 2 3", "'1//' is malformed"},
+      {"f 1/x 2 3", "'1/x' is malformed"},
+      {"f 1/1/1/1 2 3", "'1/1/1/1' is malformed"},
+      {"f +1 2 3", "'+1' is malformed"},
+  };
+  for (const auto& [face, what] : bad) {
+    INFO(face);
+    const std::string err = load_error(dir.write("bad.obj", five + face + "\n"));
+    CHECK_THAT(err, Catch::Contains("bad.obj: line 6: ") && Catch::Contains(what));
+    CHECK(err.find('\n') == std::string::npos);
+  }
+  // A forward reference that the rest of the file never defines names its own line.
+  CHECK_THAT(load_error(dir.write("fwd.obj", five + "f 1 2 9\nv 1 0 1\nf 1 2 3\n")),
+             Catch::Contains("fwd.obj: line 6: face refers to vertex 9 but only 6 are defined"));
+}
+
+TEST_CASE("OBJ: malformed numbers in v lines name file and line", "[datasets][obj]") {
+  TempDir dir;
+  const std::pair<const char*, const char*> bad[] = {
+      {"v 3.1+e2 0 0", "'3.1+e2' is not a number"},  // OpenMesh skipped such lines silently
+      {"v 1.2.3 0 0", "'1.2.3' is not a number"},
+      {"v 0x10 0 0", "'0x10' is not a number"},
+      {"v 1,5 0 0", "'1,5' is not a number"},
+      {"v 0 0 0 1 nan?", "'nan?' is not a number"},
+      {"v 1 2", "this one has 2 numbers"},
+      {"v", "this one has 0 numbers"},
+      {"v 1 2 3 1 0", "this one has 5 numbers"},
+      {"v 1 2 3 1 0 0 0 0", "this one has 8 numbers"},
+  };
+  for (const auto& [line, what] : bad) {
+    INFO(line);
+    const std::string err = load_error(dir.write("num.obj", std::string("v 0 0 0\n") + line + "\nv 0 1 0\nf 1 2 3\n"));
+    CHECK_THAT(err, Catch::Contains("num.obj: line 2: ") && Catch::Contains(what));
+  }
+  // Colours after x y z (r g b, r g b a) and a leading '+' are accepted.
+  const Scene s = load_scene(dir.write("rgb.obj", "v 0 0 0 1 0 0\nv +1 0 0 0 1 0 1\nv 0 1 0 0.5\nf 1 2 3\n"), true);
+  CHECK(s.triangles[0].v1 == Vec3(1, 0, 0));
+}
+
+TEST_CASE("OBJ: other statements and comments ignored; CRLF and tabs are blanks; backslash continues a line",
+          "[datasets][obj]") {
+  TempDir dir;
+  const std::string obj =
+      "\xEF\xBB\xBF# a byte order mark, then a comment that ends in a backslash \\\r\n"  // 1
+      "mtllib scene.mtl\r\n"                                                           // 2
+      "o thing\r\n"                                                                     // 3
+      "v\t0 0 0\r\n"                                                                    // 4
+      "v 1 \\\r\n"                                                                      // 5
+      "  0 0\r\n"                                                                       // 6
+      "vt 0 0\r\nvn 0 0 1\r\nvp 0.5\r\n"                                                // 7-9
+      "g a b\r\ns 1\r\nusemtl m\r\n"                                                    // 10-12
+      "v 0 1 0 # the third vertex\r\n"                                                  // 13
+      "l 1 2\r\np 1\r\ncstype bezier\r\n"                                               // 14-16
+      "\r\n \t \r\n"                                                                    // 17-18
+      "f\t1 2 \\\r\n"                                                                   // 19
+      " 3 # fanned after the continuation\r\n"                                          // 20
+      "s off\r\n";                                                                      // 21
+  const Scene s = load_scene(dir.write("statements.obj", obj), true);
+  REQUIRE(s.triangle_count() == 1);  // OpenMesh's reader did not join the lines: no faces
+  CHECK(s.triangles[0].v0 == Vec3(0, 0, 0));
+  CHECK(s.triangles[0].v1 == Vec3(1, 0, 0));
+  CHECK(s.triangles[0].v2 == Vec3(0, 1, 0));
+  // Joined lines still count: the next statement is line 22.
+  CHECK_THAT(load_error(dir.write("count.obj", obj + "f 1 2 4\r\n")),
+             Catch::Contains("count.obj: line 22: face refers to vertex 4 but only 3 are defined"));
+  // A file of only vertices and other statements has no faces, as in every format.
+  CHECK_THAT(load_error(dir.write("none.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nl 1 2 3\n")),
+             Catch::Contains("none.obj: has no faces"));
 }
 
 TEST_CASE("procedural scenes: counts, determinism, parameters", "[datasets][proc]") {
