@@ -12,6 +12,7 @@
 // counts against the file size, index ranges afterwards), so a garbage file is one
 // InputError line, never a huge allocation, an OpenMesh message, an assert or a hang.
 #include <sys/stat.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cctype>
@@ -117,11 +118,10 @@ std::string fan_polygons(const std::vector<Vec3>& pts, const std::vector<uint32_
 
 namespace {
 
+// After check_mesh_path: a readable regular file.
 std::string read_whole_file(const std::string& path) {
   struct stat st {};
   if (::stat(path.c_str(), &st) != 0) fail(path, std::string("cannot open: ") + std::strerror(errno));
-  if (S_ISDIR(st.st_mode)) fail(path, "is a directory, not a mesh file");
-  if (!S_ISREG(st.st_mode)) fail(path, "is not a regular file");
   std::ifstream in(path, std::ios::binary);
   if (!in) fail(path, std::string("cannot read: ") + std::strerror(errno));
   std::string data;
@@ -137,6 +137,19 @@ std::string read_whole_file(const std::string& path) {
 }  // namespace mesh_detail
 
 namespace detail {
+
+void check_mesh_path(const std::string& path) {
+  using mesh_detail::fail;
+  const std::string ext = lower_extension(path);
+  if (ext != ".off" && ext != ".obj" && ext != ".ply" && ext != ".stl" && ext != ".om")
+    fail(path, "unknown scene extension '" + ext + "' (valid: .off .obj .ply .stl .om, cgal:NAME, proc:NAME)");
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0) fail(path, std::string("cannot open: ") + std::strerror(errno));
+  if (S_ISDIR(st.st_mode)) fail(path, "is a directory, not a mesh file");
+  if (!S_ISREG(st.st_mode)) fail(path, "is not a regular file");
+  if (::access(path.c_str(), R_OK) != 0) fail(path, std::string("cannot read: ") + std::strerror(errno));
+}
+
 std::string lower_extension(const std::string& path) {
   size_t slash = path.find_last_of('/');
   size_t dot = path.find_last_of('.');
@@ -147,9 +160,8 @@ std::string lower_extension(const std::string& path) {
 
 Scene load_mesh_file(const std::string& path) {
   using namespace mesh_detail;
+  detail::check_mesh_path(path);
   const std::string ext = detail::lower_extension(path);
-  if (ext != ".off" && ext != ".obj" && ext != ".ply" && ext != ".stl" && ext != ".om")
-    fail(path, "unknown scene extension '" + ext + "' (valid: .off .obj .ply .stl .om, cgal:NAME, proc:NAME)");
   const std::string data = read_whole_file(path);
   Scene s;
   if (ext == ".off") s = read_off(path, data);

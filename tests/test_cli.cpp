@@ -94,7 +94,6 @@ TEST_CASE("cli: export writes the scene in bvhlab's order, reloading to the same
   const std::string d = scratch_dir("cli_export");
   for (const char* scene : {"cgal:bunny00", "proc:random:n=500", "proc:nan_mixed:n=1"}) {
     for (const char* ext : {".off", ".obj"}) {
-      if (std::string(ext) == ".obj" && std::string(scene).rfind("proc:nan", 0) == 0) continue;  // MERGE-OBJ
       INFO(scene << " " << ext);
       const std::string out = d + "/scene" + ext;
       const CmdResult e = run_cmd({"export", scene, "--out", out, "--quiet"});
