@@ -57,7 +57,7 @@ function(bvhlab_folder_library name dir)
   target_link_libraries(${name} PUBLIC bvhlab_options ${ARGN})
 endfunction()
 
-bvhlab_folder_library(bvhlab_core core TBB::tbb)
+bvhlab_folder_library(bvhlab_core core TBB::tbb nlohmann_json::nlohmann_json)
 bvhlab_folder_library(bvhlab_datasets datasets bvhlab_core OpenMeshCore OpenMeshTools)
 bvhlab_folder_library(bvhlab_metrics metrics bvhlab_core TBB::tbb CGAL::CGAL)
 # CGAL: exact verification of closest hits (traversal/exact.cpp).
@@ -71,6 +71,7 @@ bvhlab_folder_library(bvhlab_experiments experiments bvhlab_core bvhlab_datasets
 
 add_executable(bvhlab experiments/main.cpp)
 target_link_libraries(bvhlab PRIVATE bvhlab_experiments)
+install(TARGETS bvhlab RUNTIME DESTINATION bin)
 
 if(BVHLAB_TESTS)
   find_package(Catch2 2 REQUIRED)

@@ -5,7 +5,9 @@ BUILD  := build/$(PRESET)
 JOBS   ?= $(shell nproc)
 BVHLAB := $(BUILD)/bvhlab
 
-.PHONY: all setup configure build run test check test-asan clean
+PREFIX ?= /usr/local
+
+.PHONY: all setup configure build run test check test-asan install clean
 
 all: build
 
@@ -47,6 +49,10 @@ check: build
 
 test-asan:
 	@$(MAKE) --no-print-directory PRESET=asan check
+
+# The binary into $(PREFIX)/bin (make install PREFIX=~/.local).
+install: build
+	@cmake --install $(BUILD) --prefix $(PREFIX)
 
 clean:
 	rm -rf build

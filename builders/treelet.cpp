@@ -176,7 +176,7 @@ class TreeletOptimizer {
     right_.assign(m, kNone);
     tris_.assign(m, 0);
     cost_.assign(m, 0.0);
-    // Children come after their parent (SPEC section 2), so a reverse sweep is
+    // Children come after their parent (docs/tree-format.md), so a reverse sweep is
     // bottom-up. Inner boxes are tightened to their children's union on the way:
     // always valid, never worse, and it makes a treelet root's box the union of its
     // treelet leaves, so restructuring never changes a box its ancestors contain.

@@ -1,4 +1,4 @@
-// check_tree: the invariants of SPEC section 2, each violation reported as one line.
+// check_tree: the invariants of docs/tree-format.md, each violation reported as one line.
 // Every builder and pass is run through this in the tests, and `bvhlab check` exposes
 // it to users. It must never trust the tree: indices are range-checked before use.
 #include <algorithm>

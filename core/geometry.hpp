@@ -1,5 +1,5 @@
 // Geometry primitives shared by every part of bvhlab: Vec3, Aabb, Ray, Triangle.
-// float32 throughout, because the tree format (SPEC section 2) stores float boxes and
+// float32 throughout, because the tree format (docs/tree-format.md) stores float boxes and
 // the builders and traversal must agree with it bit for bit.
 #pragma once
 

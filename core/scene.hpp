@@ -1,4 +1,4 @@
-// A scene is a flat triangle soup in input order (SPEC section 1). Non-finite
+// A scene is a flat triangle soup in input order (docs/scenes.md). Non-finite
 // triangles stay in the list, so indices and the hash match the file, but they are
 // marked excluded: they never reach a builder and never appear in a tree.
 #pragma once

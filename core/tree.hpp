@@ -1,4 +1,4 @@
-// The common tree (SPEC section 2): every builder, Embree's included, ends here, so
+// The common tree (docs/tree-format.md): every builder, Embree's included, ends here, so
 // every metric and traversal applies to all of them alike.
 #pragma once
 
@@ -57,7 +57,7 @@ struct Tree {
 
 struct Scene;
 
-// Every violated invariant of SPEC section 2, one readable line each; empty = valid.
+// Every violated invariant of docs/tree-format.md, one readable line each; empty = valid.
 // `max_leaf_size` 0 skips the leaf-size bound (e.g. for a tree read from a file whose
 // builder is unknown). Stops listing after `max_reports` lines per kind.
 std::vector<std::string> check_tree(const Tree& tree, const Scene& scene, uint32_t max_leaf_size = 0,

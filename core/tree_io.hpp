@@ -1,4 +1,4 @@
-// Tree file version 1 (SPEC section 2, docs/tree-format.md). Writes are atomic
+// Tree file version 1 (docs/tree-format.md, docs/tree-format.md). Writes are atomic
 // (temporary file + rename) so a failed run never leaves a half-written tree.
 #pragma once
 

@@ -1,4 +1,4 @@
-// `@lod=R` (SPEC section 1): decimation by quadric error metrics (Garland & Heckbert
+// `@lod=R` (docs/scenes.md): decimation by quadric error metrics (Garland & Heckbert
 // 1997, "Surface simplification using quadric error metrics", SIGGRAPH '97) through
 // OpenMesh::Decimater::DecimaterT + ModQuadricT, on a TriMesh welded from the soup
 // exactly as `@subdiv` welds it (datasets/weld.hpp).

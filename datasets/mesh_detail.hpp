@@ -1,5 +1,5 @@
 // Internal pieces of the mesh file readers (datasets/mesh_*.cpp), one reader per
-// format: the checks and number parsing they share, the fan that gives the SPEC's
+// format: the checks and number parsing they share, the fan that gives docs/scenes.md's
 // triangle order, and OpenMesh's reads run in an isolated child process
 // (datasets/mesh_openmesh.cpp). Not part of the scene API (datasets/scenes.hpp).
 #pragma once
@@ -33,7 +33,7 @@ bool parse_u64(std::string_view tok, uint64_t& out);
 std::vector<std::string_view> split_ws(std::string_view line);
 std::string lower(std::string_view s);
 
-// Appends the fan (v0, v[i], v[i+1]) of one polygon, the SPEC's triangle order.
+// Appends the fan (v0, v[i], v[i+1]) of one polygon, the triangle order of docs/scenes.md.
 void fan(const std::vector<Vec3>& pts, const uint32_t* idx, size_t n, std::vector<Triangle>& out);
 // Polygon p is indices[starts[p] .. starts[p + 1]) (the last runs to the end). Fans
 // them all into `out`, or returns a message naming the first index out of range.

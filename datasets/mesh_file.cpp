@@ -1,4 +1,4 @@
-// Mesh files as triangle soups (SPEC section 1): .off .obj .ply .stl .om.
+// Mesh files as triangle soups (docs/scenes.md): .off .obj .ply .stl .om.
 //
 // load_mesh_file picks the reader by extension, one file per format:
 //   datasets/mesh_off.cpp  text OFF parsed here, binary OFF checked then read by OpenMesh

@@ -3,7 +3,7 @@
 // group and object merged in file order, each polygon fanned (v0, vi, vi+1) with
 // its degenerate triangles kept, so triangle i is the i-th fan triangle of the file.
 //
-// OpenMesh's OBJ reader, used before, loses input the SPEC needs: it drops a face's
+// OpenMesh's OBJ reader, used before, loses input docs/scenes.md needs: it drops a face's
 // repeated corners before fanning (a 66-corner polygon that repeats one vertex gave
 // 63 triangles, `f 1 1 2` none), skips without a word a `v` line whose coordinates
 // its stream extraction cannot read (nan, inf, 1e40), which shifts every later

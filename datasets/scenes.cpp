@@ -1,4 +1,4 @@
-// The scene argument (SPEC section 1): splits off the `@name=value` modifiers,
+// The scene argument (docs/scenes.md): splits off the `@name=value` modifiers,
 // loads the base (file, cgal:, proc:) and applies the modifiers in the order given.
 #include "datasets/scenes.hpp"
 

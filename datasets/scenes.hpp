@@ -1,4 +1,4 @@
-// Scene loading (SPEC section 1): mesh files (datasets/mesh_file.cpp), `cgal:NAME` meshes from
+// Scene loading (docs/scenes.md): mesh files (datasets/mesh_file.cpp), `cgal:NAME` meshes from
 // Debian's libcgal-demo, `proc:NAME[:k=v,...]` procedural scenes, and the `@subdiv=K`
 // / `@lod=R` modifiers. Every failure is an InputError whose one line names the input.
 #pragma once

@@ -40,7 +40,7 @@ void weld_soup(const Scene& in, WeldedMesh& mesh, NonFinite non_finite);
 Scene mesh_to_scene(const WeldedMesh& mesh, const std::string& name);
 
 // A cache file of triangles: 8-byte magic, u32 format version, u32 parameter, u64
-// hash of the input scene, u64 triangle count, then the triangles as float32 (SPEC
+// hash of the input scene, u64 triangle count, then the triangles as float32 (docs/scenes.md
 // hash order). Little-endian hosts only, like the tree format; anything unexpected
 // is a miss. `count` nullopt accepts any count (results whose size is not known in
 // advance).

@@ -184,7 +184,7 @@ void add_evaluation(Json& j, const Scene& scene, const Tree& tree, const EvalSpe
   }
   j["rays"] = std::move(rays);
   if (!r.embree_native.empty()) {
-    // SPEC: embree_native {build_ms, quality, rays.<set>}; the first is MEDIUM, further
+    // docs/results-schema.md: embree_native {build_ms, quality, rays.<set>}; the first is MEDIUM, further
     // qualities follow under "other". Where measure() timed the native builds already,
     // only the rays are added.
     if (j.contains("embree_native")) {

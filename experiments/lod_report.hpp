@@ -1,4 +1,4 @@
-// `scene.lod` of the result JSON (SPEC section 4) for `@lod=R` scenes: how far the
+// `scene.lod` of the result JSON (docs/results-schema.md) for `@lod=R` scenes: how far the
 // decimated mesh is from the full one, geometrically (symmetric Hausdorff distance,
 // metrics/hausdorff.hpp) and in the image (primary hits). docs/lod-and-advise.md.
 #pragma once

@@ -1,4 +1,4 @@
-// Pieces of the result JSON (SPEC section 4, `bvhlab.result/1`) shared by every
+// Pieces of the result JSON (docs/results-schema.md, `bvhlab.result/1`) shared by every
 // command that writes one, so build, eval and run agree field for field.
 #pragma once
 

@@ -2,7 +2,7 @@
 // robustness corpus, each case in a child process with a time limit, so a crash or a
 // hang of any method (Embree's included) is an outcome in the matrix, not the end of
 // the run. Outcomes: ok, clear-error (the method refused with a message), invalid
-// (an invariant of SPEC section 2 broke), wrong-hits (traversal disagrees with the
+// (an invariant of docs/tree-format.md broke), wrong-hits (traversal disagrees with the
 // reference), timeout, crash (signal). docs/robustness.md explains each case.
 #pragma once
 

@@ -94,7 +94,7 @@ EpoResult epo_cost(const Tree& tree, const Scene& scene, float ct, float ci) {
   const uint32_t ntri = scene.triangle_count();
 
   // Pre-order numbering: n is an ancestor of (or is) m iff pre[n] <= pre[m] < pre[n] + size[n].
-  // Children have larger indices (SPEC 2), so sizes fill in a backward pass, numbers forward.
+  // Children have larger indices (docs/tree-format.md), so sizes fill in a backward pass, numbers forward.
   std::vector<uint32_t> size(nn, 1), pre(nn, 0);
   for (size_t i = nn; i-- > 0;) {
     const Node& n = tree.nodes[i];

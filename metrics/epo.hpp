@@ -9,7 +9,7 @@
 //   Q(n)  the parts of triangles NOT in subtree(n) that lie inside n's box:
 //         A(Q(n)) = sum_{t not in subtree(n)} area(t clipped to box(n))
 //   C(n)  ct for an inner node, ci * count(n) for a leaf: the per-node costs of the
-//         SAH (SPEC section 4), so a leaf costs the triangle tests it makes a ray do.
+//         SAH (docs/results-schema.md), so a leaf costs the triangle tests it makes a ray do.
 //         That is our reading of the paper's C(n), which it takes from its SAH; the
 //         variant with C(leaf) = ci is reported too (leaf_unweighted), so either can
 //         be compared with other tools.

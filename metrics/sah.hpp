@@ -1,4 +1,4 @@
-// SAH cost of a finished tree (SPEC section 4), after Goldsmith & Salmon 1987 and
+// SAH cost of a finished tree (docs/results-schema.md), after Goldsmith & Salmon 1987 and
 // MacDonald & Booth 1990:
 //   C = ct * sum_inner SA(n)/SA(root) + ci * sum_leaf SA(l)/SA(root) * count(l)
 // Root-normalized, so a single leaf of N triangles costs ci*N. Areas in double.

@@ -12,7 +12,7 @@ TreeStats tree_stats(const Tree& tree) {
   s.refs = tree.refs.size();
   s.memory_bytes = s.nodes * sizeof(Node) + s.refs * sizeof(uint32_t);
   if (tree.nodes.empty()) return s;
-  // Children have larger indices than their parent (SPEC 2), so one forward pass
+  // Children have larger indices than their parent (docs/tree-format.md), so one forward pass
   // assigns every depth before it is read.
   std::vector<uint32_t> depth(tree.nodes.size(), 0);
   double depth_sum = 0.0, ref_depth_sum = 0.0;

@@ -22,7 +22,7 @@ struct TreeStats {
   std::vector<uint64_t> leaf_size_histogram;  // [s] = number of leaves holding s refs; [0] always 0
   double mean_leaf_size = 0.0;   // refs / leaves
   uint32_t max_leaf_size = 0;
-  uint64_t memory_bytes = 0;     // nodes * 32 + refs * 4: the tree file's payload (SPEC 2)
+  uint64_t memory_bytes = 0;     // nodes * 32 + refs * 4: the tree file's payload (docs/tree-format.md)
 };
 
 // An empty tree (no nodes) gives all zeros. Throws InternalError on a child index

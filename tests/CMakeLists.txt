@@ -7,3 +7,10 @@ target_compile_definitions(bvhlab_tests PRIVATE BVHLAB_CORPUS_DIR="${CMAKE_CURRE
 add_dependencies(bvhlab_tests bvhlab)
 # Each TEST_CASE becomes a ctest test, so `ctest -j` spreads them over the cores.
 catch_discover_tests(bvhlab_tests PROPERTIES TIMEOUT 900)
+
+# docs/library.md's example program, built against the libraries as a user's would be
+# and run: it exits 1 if a tree it builds fails its checks.
+add_executable(bvhlab_library_example ${CMAKE_SOURCE_DIR}/docs/examples/build_and_measure.cpp)
+target_link_libraries(bvhlab_library_example PRIVATE bvhlab_experiments)
+add_test(NAME "docs/library.md example builds, checks and measures trees" COMMAND bvhlab_library_example cgal:bunny00)
+set_tests_properties("docs/library.md example builds, checks and measures trees" PROPERTIES TIMEOUT 300)

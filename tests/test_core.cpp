@@ -56,7 +56,7 @@ std::string temp_path(const std::string& name) { return "bvhlab_test_core_" + na
 
 }  // namespace
 
-TEST_CASE("Node is 32 bytes in the SPEC layout", "[core]") {
+TEST_CASE("Node is 32 bytes in the tree file's layout", "[core]") {
   STATIC_REQUIRE(sizeof(Node) == 32);
   STATIC_REQUIRE(alignof(Node) == 32);
 }

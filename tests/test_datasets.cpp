@@ -1,4 +1,4 @@
-// Tests of datasets/: every scene form of SPEC section 1, exact triangle counts on
+// Tests of datasets/: every scene form of docs/scenes.md, exact triangle counts on
 // real meshes, the corpus of bad files (each one InputError naming the file),
 // procedural determinism, the scene hash, and Loop subdivision counts.
 #include <catch2/catch.hpp>
@@ -77,7 +77,7 @@ std::string load_error(const std::string& arg) {
   return "";
 }
 
-// Independent reimplementation of SPEC's hash: the float bytes as the host stores
+// Independent reimplementation of the scene hash of docs/scenes.md: the float bytes as the host stores
 // them (checked little-endian), FNV-1a 64 over them.
 uint64_t reference_hash(const std::vector<float>& floats) {
   static_assert(std::endian::native == std::endian::little);
@@ -245,7 +245,7 @@ TEST_CASE("every file format reads as a soup in file order", "[datasets]") {
     const std::string head =
         "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty double z\n"
         "element face 2\nproperty list uchar int vertex_indices\nproperty uchar red\nend_header\n";
-    // OpenMesh's reader stopped at `nan` and loaded no faces; the SPEC excludes the
+    // OpenMesh's reader stopped at `nan` and loaded no faces; docs/scenes.md excludes the
     // triangle that uses it and keeps the rest.
     Scene s = load_scene(dir.write("nan.ply", head + "0 0 0\n1 0 0\n0 1 0.1\nnan 1 1e400\n3 0 1 2 7\n3 1 2 3 7\n"), true);
     REQUIRE(s.triangle_count() == 2);

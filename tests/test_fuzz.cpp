@@ -222,7 +222,7 @@ TEST_CASE("fuzz: mutated mesh files load or fail with an InputError", "[fuzz]") 
       try {
         const Scene s = load_mesh_file(p.string());
         ++loaded;
-        // A loaded scene keeps the SPEC's promises: non-finite triangles are
+        // A loaded scene keeps docs/scenes.md's promises: non-finite triangles are
         // marked excluded, nothing else is.
         std::vector<uint32_t> excluded;
         for (uint32_t i = 0; i < s.triangle_count(); ++i) {

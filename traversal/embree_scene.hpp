@@ -4,7 +4,7 @@
 // from (so ray sets depend on the scene only, never on the tree being judged).
 //
 // One RTCScene with one RTC_GEOMETRY_TYPE_TRIANGLE geometry holding the included
-// triangles as a soup (3 vertices each, no welding: the scene is a soup, SPEC 1),
+// triangles as a soup (3 vertices each, no welding: the scene is a soup, docs/scenes.md),
 // RTC_SCENE_FLAG_ROBUST (Embree's watertight-leaning mode) and the requested build
 // quality. Embree's primID is mapped back to the scene triangle index.
 //

@@ -1,4 +1,4 @@
-// What `bvhlab eval` measures (SPEC section 4, `rays.<set>` and `embree_native`), as
+// What `bvhlab eval` measures (docs/results-schema.md, `rays.<set>` and `embree_native`), as
 // plain structs; the CLI turns them into JSON. One call per (scene, tree):
 //
 //  1. ray sets from the scene alone (traversal/rays.hpp; primary hits for the

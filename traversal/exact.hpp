@@ -30,7 +30,7 @@
 //
 // Candidates: only triangles whose box the exact ray can touch are tested exactly.
 // The boxes come from the tree under test (its boxes contain its triangles exactly:
-// invariant 1 and 2 of SPEC section 2, checked by check_tree) or, with no tree, from
+// invariant 1 and 2 of docs/tree-format.md, checked by check_tree) or, with no tree, from
 // every included triangle (brute force). The box test is our own, in double, widened
 // far beyond its rounding error, so it never drops a box the exact ray touches, and
 // nodes are pruned only when their conservative entry is strictly beyond the exact

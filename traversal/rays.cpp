@@ -1,4 +1,4 @@
-// Ray sets of SPEC section 4; every constant and convention is documented in rays.hpp.
+// Ray sets of docs/results-schema.md; every constant and convention is documented in rays.hpp.
 // Cosine-weighted hemisphere sampling by Malley's method (pbrt 3rd ed., 13.6.3);
 // orthonormal basis from Duff et al. 2017, "Building an orthonormal basis, revisited"
 // (JCGT 6(1)).

@@ -1,4 +1,4 @@
-// The ray sets of SPEC section 4, generated from a fixed seed and the scene alone.
+// The ray sets of docs/results-schema.md, generated from a fixed seed and the scene alone.
 //
 // Conventions (all documented in docs/results-schema.md by whoever writes it; the
 // numbers here are the definition):

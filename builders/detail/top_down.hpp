@@ -1,7 +1,7 @@
 // The node layout and task structure shared by the top-down builders (median,
 // sweep_sah, binned_sah) and usable by any builder that emits a binary tree.
 //
-// Layout (SPEC section 2): node 0 is the root, an inner node's children are the pair
+// Layout (docs/tree-format.md): node 0 is the root, an inner node's children are the pair
 // `first`, `first + 1`, both after the parent. Within one task, a node's children are
 // appended as a pair when it is split and its left subtree is finished before its
 // right one (depth-first, pairs adjacent). Subtrees above a size threshold are built
@@ -135,7 +135,7 @@ struct TopDownOptions {
 //     false: make `node` a leaf over [begin, end). true: left and right partition
 //     [begin, end) into two non-empty ranges, left first. Called concurrently on
 //     disjoint ranges, so it may only touch its range's part of shared arrays.
-// Returns the nodes in the SPEC layout; leaf `first` indexes the splitter's order.
+// Returns the nodes in the tree file's layout; leaf `first` indexes the splitter's order.
 template <class Splitter>
 class TopDownBuild {
  public:

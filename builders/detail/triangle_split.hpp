@@ -21,7 +21,7 @@
 // remaining splits go to the two halves in proportion to their box areas. A fragment's
 // box is its polygon's box rounded outward to float and clipped to the parent's box,
 // with the cut plane (a float) as the shared face, so the fragments' boxes cover the
-// triangle (SPEC section 2, invariant 2 with flag bit 0).
+// triangle (docs/tree-format.md, invariant 2 with flag bit 0).
 //
 // This is our reading of the section; the paper's exact importance term and split
 // distribution may differ. When to use it (measured, docs/builders.md): it lowers EPO
