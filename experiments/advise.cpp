@@ -216,12 +216,21 @@ Advice rank(const std::vector<PipelineCost>& costs, uint64_t rays) {
     if (costs[i].build_ms < costs[cur].build_ms ||
         (costs[i].build_ms == costs[cur].build_ms && costs[i].ns_per_ray < costs[cur].ns_per_ray))
       cur = i;
+  a.first = costs[cur].pipeline;
   double at = 0.0;
   for (;;) {
     size_t next = costs.size();
     double best = INFINITY;
     for (size_t j = 0; j < costs.size(); ++j) {
       if (!(costs[j].ns_per_ray < costs[cur].ns_per_ray)) continue;
+      // Faster per ray only within the noise: a tie, not a crossover (where the ranges
+      // were measured; 0 means a single trace).
+      const bool ranged = costs[j].ns_per_ray_max > 0.0 && costs[cur].ns_per_ray_min > 0.0;
+      if (ranged && costs[j].ns_per_ray_max >= costs[cur].ns_per_ray_min) {
+        const std::pair<std::string, std::string> tie{costs[cur].pipeline, costs[j].pipeline};
+        if (std::find(a.ties.begin(), a.ties.end(), tie) == a.ties.end()) a.ties.push_back(tie);
+        continue;
+      }
       // b_cur + c_cur N = b_j + c_j N  ->  N = (b_j - b_cur) / (c_cur - c_j), in rays
       const double n = (costs[j].build_ms - costs[cur].build_ms) / ((costs[cur].ns_per_ray - costs[j].ns_per_ray) * 1e-6);
       const double nn = std::max(n, at);
@@ -273,12 +282,18 @@ Json advice_json(const Scene& scene, const AdviseOptions& o, const Advice& a, co
                        {"ns_per_ray_max", r.cost.ns_per_ray_max},
                        {"cached", r.cost.cached}});
   Json cross = Json::array();
+  for (const auto& [x, y] : a.ties)
+    std::cout << x << " and " << y << " tie per ray (their min-max ns/ray overlap): no crossover claimed\n";
   for (const Crossover& c : a.crossovers) cross.push_back({{"below", c.below}, {"above", c.above}, {"rays", c.rays}});
+  Json ties = Json::array();
+  for (const auto& [x, y] : a.ties)
+    ties.push_back({{"pipelines", {x, y}}, {"why", "ns/ray ranges (min-max) overlap: no crossover within the noise"}});
   Executor probe(o.threads);
   return Json{{"schema", kAdviceSchema},
               {"rays", a.rays},
               {"ranking", ranking},
               {"crossovers", cross},
+              {"ties", ties},
               {"tool", tool_json(probe)},
               {"scene", scene_json(scene)},
               {"ray_set", o.ray_set},
@@ -325,7 +340,10 @@ int cmd_advise(const AdviseCliOptions& cli) {
       break;
     }
   if (a.crossovers.empty() && !a.ranking.empty())
-    std::cout << a.ranking[0].cost.pipeline << " wins at every ray count\n";
+    std::cout << a.first << " wins at every ray count" << (a.ties.empty() ? "" : " beyond the noise") << "\n";
+  for (const auto& [x, y] : a.ties)
+    std::cout << x << " and " << y << " tie per ray (their min-max ns/ray overlap): no crossover claimed; "
+              << "the ranking's order of the two rests on medians within the noise\n";
   for (const Crossover& c : a.crossovers)
     std::cout << c.below << " wins below " << fmt_rays(c.rays) << " rays, " << c.above << " above\n";
   if (!skipped.empty()) {

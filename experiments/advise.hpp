@@ -62,6 +62,10 @@ struct Advice {
   uint64_t rays = 0;
   std::vector<RankedPipeline> ranking;  // by total_ms, ascending (ties: smaller ns_per_ray)
   std::vector<Crossover> crossovers;    // along the lower envelope, ascending in rays
+  // Pipelines faster per ray than the envelope's current one by less than the noise
+  // (their min-max ranges of ns/ray overlap): no crossover is claimed, they tie.
+  std::vector<std::pair<std::string, std::string>> ties;  // (current, the tied one)
+  std::string first;  // where the envelope starts: the cheapest build
 };
 
 inline double predicted_total_ms(const PipelineCost& c, double rays) { return c.build_ms + rays * c.ns_per_ray * 1e-6; }

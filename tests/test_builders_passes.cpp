@@ -55,19 +55,13 @@ Scene bumpy_sphere(uint32_t rings, uint32_t segments, float phase = 0.f) {
   return s;
 }
 
-// Real meshes once the datasets library loads them; a synthetic stand-in otherwise,
-// so that these tests never depend on another folder's progress.
+// Real meshes: a mesh that fails to load fails the tests that use it (no stand-in,
+// which would let them pass without testing what they name).
 const std::vector<Scene>& real_meshes() {
   static const std::vector<Scene> meshes = [] {
-  std::vector<Scene> v;
-  for (const char* name : {"cgal:bunny00", "cgal:armadillo", "cgal:fandisk"}) {
-    try {
-      v.push_back(load_scene(name, true));
-    } catch (const std::exception&) {
-    }
-  }
-  if (v.empty()) v.push_back(bumpy_sphere(120, 200));
-  return v;
+    std::vector<Scene> v;
+    for (const char* name : {"cgal:bunny00", "cgal:armadillo", "cgal:fandisk"}) v.push_back(load_scene(name, true));
+    return v;
   }();
   return meshes;
 }

@@ -174,6 +174,33 @@ TEST_CASE("bvhlab build on an @lod scene reports scene.lod", "[lod]") {
   CHECK_FALSE(TestJson::parse(test::slurp(dir + "/f.json"))["scene"].contains("lod"));
 }
 
+TEST_CASE("advise: a per-ray difference inside the noise is a tie, not a crossover", "[advise]") {
+  auto cost = [](std::string p, double b, double ns, double lo, double hi) {
+    PipelineCost c;
+    c.pipeline = std::move(p);
+    c.build_ms = b;
+    c.ns_per_ray = ns;
+    c.ns_per_ray_min = lo;
+    c.ns_per_ray_max = hi;
+    return c;
+  };
+  // The user's case: 149.9 against 148.7 ns/ray with overlapping ranges.
+  const Advice a = rank({cost("binned_sah", 10, 149.9, 147.0, 152.0), cost("sweep_sah", 40, 148.7, 146.5, 151.0),
+                         cost("good", 100, 60, 59, 61)},
+                        1000);
+  CHECK(a.first == "binned_sah");
+  REQUIRE(a.crossovers.size() == 1);  // only the one beyond the noise
+  CHECK(a.crossovers[0].below == "binned_sah");
+  CHECK(a.crossovers[0].above == "good");
+  REQUIRE(a.ties.size() == 1);
+  CHECK(a.ties[0].first == "binned_sah");
+  CHECK(a.ties[0].second == "sweep_sah");
+  // Apart by more than the noise: the crossover again.
+  const Advice b = rank({cost("binned_sah", 10, 149.9, 149.0, 150.5), cost("sweep_sah", 40, 140.0, 139.0, 141.0)}, 1000);
+  REQUIRE(b.crossovers.size() == 1);
+  CHECK(b.ties.empty());
+}
+
 TEST_CASE("advise: ranking and crossovers follow the lines build + N x per-ray", "[advise]") {
   auto cost = [](std::string p, double b, double ns) {
     PipelineCost c;

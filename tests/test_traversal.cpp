@@ -662,8 +662,17 @@ TEST_CASE("evaluate: every field on a small scene, and an empty scene", "[traver
   CHECK_THROWS_AS(evaluate(s, t, {"nope"}, opt), InputError);
 }
 
-TEST_CASE("every registered builder: traversal equals brute force on the shared scenes", "[traversal][builders]") {
-  const std::vector<std::string> builders = Registry::instance().builder_names();
+TEST_CASE("every registered builder, alone and with each pass: traversal equals brute force on the shared scenes",
+          "[traversal][builders]") {
+  // Every builder, and every builder followed by each pass that keeps the scene (a pass
+  // that moves the tree to another scene needs one): a new stage is checked by
+  // registering it.
+  std::vector<std::string> builders;
+  for (const std::string& b : Registry::instance().builder_names()) {
+    builders.push_back(b);
+    for (const RegistryEntry& e : Registry::instance().entries())
+      if (e.is_pass() && !e.needs_target_scene) builders.push_back(b + "+" + e.name);
+  }
   std::vector<std::string> scenes = default_scenes();
   for (const char* p : {"proc:grid:n=4", "proc:single", "proc:identical:n=50", "proc:degenerate:n=300",
                         "proc:teapot_in_stadium:n=10"})
@@ -676,13 +685,8 @@ TEST_CASE("every registered builder: traversal equals brute force on the shared 
   opt.ao_per_hit = 1;
   opt.random_count = 256;
   for (const std::string& name : scenes) {
-    Scene s;
-    try {
-      s = load_scene(name, true);
-    } catch (const InputError& e) {
-      WARN("skipping " << name << ": " << e.what());
-      continue;
-    }
+    INFO(name);
+    const Scene s = load_scene(name, true);  // a scene that fails to load fails the test
     const BuildInput in = make_build_input(s);
     const auto sets = make_ray_sets(s, ray_set_names(), opt);
     for (const std::string& b : builders) {
@@ -718,13 +722,8 @@ TEST_CASE("evaluate on the robustness corpus: brute force agrees on every ray, a
                            "proc:sphere:n=2@translate=1e6", "proc:sphere:n=2@scale=1e18", "proc:coincident:n=200",
                            "proc:identical:n=64", "proc:degenerate:n=200", "proc:teapot_in_stadium:n=8",
                            "proc:grid:n=3", "proc:single", "proc:empty"}) {
-    Scene s;
-    try {
-      s = load_scene(name, true);
-    } catch (const InputError& e) {
-      WARN("skipping " << name << ": " << e.what());
-      continue;
-    }
+    INFO(name);
+    const Scene s = load_scene(name, true);  // a scene that fails to load fails the test
     const Tree t = median_tree(s, 3);
     const EvalResult r = evaluate(s, t, ray_set_names(), opt);
     REQUIRE(r.rays.size() == 5);
