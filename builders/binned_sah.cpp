@@ -195,8 +195,7 @@ inline double area_of(const Box4& b) {
   float l[4], h[4];
   store4(l, b.lo);
   store4(h, b.hi);
-  const double ex = double(h[0]) - l[0], ey = double(h[1]) - l[1], ez = double(h[2]) - l[2];
-  return 2.0 * (ex * ey + ey * ez + ez * ex);
+  return surface_area(double(h[0]) - l[0], double(h[1]) - l[1], double(h[2]) - l[2]);
 }
 
 class BinnedSplitter {

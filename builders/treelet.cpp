@@ -302,9 +302,9 @@ class TreeletOptimizer {
       const float* lo[3] = {s.lo[0], s.lo[1], s.lo[2]};
       const float* hi[3] = {s.hi[0], s.hi[1], s.hi[2]};
       const bool nonempty = lo[0][set] <= hi[0][set] && lo[1][set] <= hi[1][set] && lo[2][set] <= hi[2][set];
-      const double ex = double(hi[0][set]) - lo[0][set], ey = double(hi[1][set]) - lo[1][set],
-                   ez = double(hi[2][set]) - lo[2][set];
-      s.area[set] = nonempty ? 2.0 * (ex * ey + ey * ez + ez * ex) : 0.0;
+      s.area[set] = nonempty ? surface_area(double(hi[0][set]) - lo[0][set], double(hi[1][set]) - lo[1][set],
+                                            double(hi[2][set]) - lo[2][set])
+                             : 0.0;
     }
     // Subsets in increasing order: every proper subset of a set is a smaller number.
     for (uint32_t set = 3; set <= full; ++set) {

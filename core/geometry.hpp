@@ -41,6 +41,12 @@ inline float length(Vec3 a) { return std::sqrt(dot(a, a)); }
 inline Vec3 normalize(Vec3 a) { return a / length(a); }
 inline bool is_finite(Vec3 a) { return std::isfinite(a.x) && std::isfinite(a.y) && std::isfinite(a.z); }
 
+// Full surface area of a box with these extents, in double. SAH ratios need only half,
+// but the metric reports full areas so numbers compare with other tools; double keeps
+// boxes near 1e18 from overflowing float. Every area in bvhlab goes through this, so
+// the builders' cost terms and the SAH metric agree bit for bit.
+inline double surface_area(double ex, double ey, double ez) { return 2.0 * (ex * ey + ey * ez + ez * ex); }
+
 // Axis-aligned box. The default box is empty (min = +inf, max = -inf) so that
 // extending it by anything yields that thing.
 struct Aabb {
@@ -60,13 +66,9 @@ struct Aabb {
     Vec3 e = extent();
     return (e.x >= e.y && e.x >= e.z) ? 0 : (e.y >= e.z ? 1 : 2);
   }
-  // Half the surface area is enough for SAH ratios, but the metric reports full
-  // areas so numbers can be compared with other tools; computed in double to keep
-  // huge-coordinate scenes (1e18) from overflowing float.
   double area() const {
     if (is_empty()) return 0.0;
-    double ex = double(max.x) - min.x, ey = double(max.y) - min.y, ez = double(max.z) - min.z;
-    return 2.0 * (ex * ey + ey * ez + ez * ex);
+    return surface_area(double(max.x) - min.x, double(max.y) - min.y, double(max.z) - min.z);
   }
   bool contains(const Aabb& b) const {
     return min.x <= b.min.x && min.y <= b.min.y && min.z <= b.min.z &&

@@ -55,6 +55,9 @@ struct Tree {
   bool spatial_splits = false;   // flag bit 0: a triangle may be referenced more than once
 };
 
+// What a tree occupies: nodes x 32 + references x 4, the tree file's payload.
+inline size_t tree_memory_bytes(const Tree& t) { return t.nodes.size() * sizeof(Node) + t.refs.size() * sizeof(uint32_t); }
+
 struct Scene;
 
 // Every violated invariant of docs/tree-format.md, one readable line each; empty = valid.

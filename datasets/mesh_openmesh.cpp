@@ -20,6 +20,7 @@
 #include <cstring>
 #include <mutex>
 
+#include "core/child_process.hpp"
 #include "core/error.hpp"
 #include "datasets/mesh_detail.hpp"
 
@@ -126,17 +127,6 @@ class SoupImporter final : public OpenMesh::IO::BaseImporter {
   bool bad_index_ = false;
 };
 
-bool write_all(int fd, const void* data, size_t n) {
-  const char* p = static_cast<const char*>(data);
-  while (n > 0) {
-    ssize_t w = ::write(fd, p, n);
-    if (w < 0 && errno == EINTR) continue;
-    if (w <= 0) return false;
-    p += w;
-    n -= size_t(w);
-  }
-  return true;
-}
 
 }  // namespace
 
@@ -149,63 +139,34 @@ bool write_all(int fd, const void* data, size_t n) {
 // pipe, under a deadline: an abort or a hang there is one InputError here.
 ReadResult run_isolated(const std::string& path, size_t file_size, const std::function<ReadResult()>& read) {
   std::lock_guard<std::mutex> lock(openmesh_mutex());
-  int fds[2];
-  if (::pipe(fds) != 0) fail(path, std::string("cannot create a pipe: ") + std::strerror(errno));
-  const pid_t pid = ::fork();
-  if (pid < 0) {
-    ::close(fds[0]);
-    ::close(fds[1]);
-    fail(path, std::string("cannot fork: ") + std::strerror(errno));
+  ChildOptions opt;
+  // Generous: conference.obj (12 MB) read in about half a second with OpenMesh.
+  opt.timeout_s = 10.0 + double(file_size / (1 << 20));
+  opt.silence_output = true;  // OpenMesh's assertion messages must not reach the user either
+  ChildResult child;
+  try {
+    child = run_in_child(
+        [&](int fd) {
+          try {
+            ReadResult r = read();
+            const uint64_t head[4] = {0, r.faces, r.vertices, r.triangles.size()};
+            return write_all(fd, head, sizeof head) &&
+                           write_all(fd, r.triangles.data(), r.triangles.size() * sizeof(Triangle))
+                       ? 0
+                       : 1;
+          } catch (const InputError& e) {
+            const std::string msg = e.what();
+            const uint64_t head[4] = {1, msg.size(), 0, 0};
+            return write_all(fd, head, sizeof head) && write_all(fd, msg.data(), msg.size()) ? 0 : 1;
+          }
+        },
+        opt);
+  } catch (const InternalError& e) {
+    fail(path, e.what());
   }
-  if (pid == 0) {
-    // Child: OpenMesh's assertion messages must not reach the user either, and a
-    // crash must end the child, not run a handler the parent installed (a test
-    // framework's would report the parent's test as failed from here).
-    ::close(fds[0]);
-    int devnull = ::open("/dev/null", O_WRONLY);
-    if (devnull >= 0) {
-      ::dup2(devnull, STDOUT_FILENO);
-      ::dup2(devnull, STDERR_FILENO);
-    }
-    for (int sig : {SIGABRT, SIGSEGV, SIGBUS, SIGFPE, SIGILL}) ::signal(sig, SIG_DFL);
-    int status = 1;
-    try {
-      ReadResult r = read();
-      const uint64_t head[4] = {0, r.faces, r.vertices, r.triangles.size()};
-      if (write_all(fds[1], head, sizeof head) &&
-          write_all(fds[1], r.triangles.data(), r.triangles.size() * sizeof(Triangle)))
-        status = 0;
-    } catch (const InputError& e) {
-      const std::string msg = e.what();
-      const uint64_t head[4] = {1, msg.size(), 0, 0};
-      if (write_all(fds[1], head, sizeof head) && write_all(fds[1], msg.data(), msg.size())) status = 0;
-    } catch (...) {
-    }
-    ::_exit(status);  // never run the parent's exit handlers or destructors
-  }
-  ::close(fds[1]);
-  // Generous: conference.obj (12 MB) reads in about half a second.
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10 + file_size / (1 << 20));
-  std::string bytes;
-  bool timed_out = false;
-  char buf[1 << 16];
-  for (;;) {
-    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
-    if (left.count() <= 0) { timed_out = true; break; }
-    pollfd pfd{fds[0], POLLIN, 0};
-    int pr = ::poll(&pfd, 1, int(std::min<int64_t>(left.count(), 1000)));
-    if (pr < 0 && errno == EINTR) continue;
-    if (pr == 0) continue;
-    ssize_t r = ::read(fds[0], buf, sizeof buf);
-    if (r > 0) { bytes.append(buf, size_t(r)); continue; }
-    if (r < 0 && errno == EINTR) continue;
-    break;
-  }
-  ::close(fds[0]);
-  if (timed_out) ::kill(pid, SIGKILL);
-  int status = 0;
-  while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {}
-  if (timed_out) fail(path, "OpenMesh did not finish reading it (malformed file?)");
+  const std::string& bytes = child.output;
+  const int status = child.status;
+  if (child.timed_out) fail(path, "OpenMesh did not finish reading it (malformed file?)");
   if (WIFSIGNALED(status)) fail(path, "is malformed (OpenMesh's reader aborted on it)");
   uint64_t head[4] = {};
   if (!WIFEXITED(status) || WEXITSTATUS(status) != 0 || bytes.size() < sizeof head)

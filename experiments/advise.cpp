@@ -15,6 +15,7 @@
 #include <sstream>
 
 #include "builders/builder.hpp"
+#include "core/stats.hpp"
 #include "core/build_info.hpp"
 #include "core/error.hpp"
 #include "datasets/scenes.hpp"
@@ -32,12 +33,6 @@ constexpr uint32_t kMaxTraceRepeats = 201;
 // Builds slower than this are timed once after the warm-up: the prediction cannot be
 // better than the machine's noise anyway, and advise must stay a fraction of N rays.
 constexpr double kSlowBuildMs = 1000.0;
-
-double median_of(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  const size_t n = v.size();
-  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
 
 std::filesystem::path cache_file(const Json& key) {
   return std::filesystem::path(cache_dir()) / "advise" / (hash_hex(fnv1a64(key.dump())) + ".json");
@@ -171,9 +166,10 @@ std::vector<PipelineCost> measure_costs(const Scene& scene, const AdviseOptions&
     const uint32_t runs = warm > kSlowBuildMs ? 1 : std::max(1u, o.build_runs);
     for (uint32_t r = 0; r < runs; ++r) ms.push_back(build_once());
     c.build_runs = runs;
-    c.build_ms = median_of(ms);
-    c.build_min_ms = *std::min_element(ms.begin(), ms.end());
-    c.build_max_ms = *std::max_element(ms.begin(), ms.end());
+    const MedianMinMax b = median_min_max(ms);
+    c.build_ms = b.median;
+    c.build_min_ms = b.min;
+    c.build_max_ms = b.max;
 
     const Traverser trav(tree, scene);
     std::vector<Hit> hits(rays.rays.size());
@@ -189,9 +185,10 @@ std::vector<PipelineCost> measure_costs(const Scene& scene, const AdviseOptions&
         spent += t;
         ns.push_back(t * 1e6 / double(rays.rays.size()));
       }
-      c.ns_per_ray = median_of(ns);
-      c.ns_per_ray_min = *std::min_element(ns.begin(), ns.end());
-      c.ns_per_ray_max = *std::max_element(ns.begin(), ns.end());
+      const MedianMinMax t = median_min_max(ns);
+      c.ns_per_ray = t.median;
+      c.ns_per_ray_min = t.min;
+      c.ns_per_ray_max = t.max;
     }
     if (o.cache) write_cached(file, key, c);
     out.push_back(c);

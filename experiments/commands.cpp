@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "builders/builder.hpp"
+#include "core/stats.hpp"
 #include "core/error.hpp"
 #include "core/tree_io.hpp"
 #include "datasets/scenes.hpp"
@@ -21,10 +22,8 @@ namespace bvhlab {
 namespace {
 
 Json time_stats(std::vector<double> ms) {
-  std::sort(ms.begin(), ms.end());
-  const size_t n = ms.size();
-  const double median = n % 2 ? ms[n / 2] : 0.5 * (ms[n / 2 - 1] + ms[n / 2]);
-  return Json{{"median", median}, {"min", ms.front()}, {"max", ms.back()}};
+  const MedianMinMax t = median_min_max(std::move(ms));
+  return Json{{"median", t.median}, {"min", t.min}, {"max", t.max}};
 }
 
 void print_line(const Json& j, std::ostream& os) {
@@ -288,7 +287,7 @@ Measured measure(const MeasureSpec& spec, const Scene& scene, const Scene* refit
   j["build"] = {{"time_ms", time_stats(times)},
                 {"runs", times.size()},
                 {"threads", exec.threads()},
-                {"memory_bytes", m.tree.nodes.size() * sizeof(Node) + m.tree.refs.size() * sizeof(uint32_t)},
+                {"memory_bytes", tree_memory_bytes(m.tree)},
                 {"peak_rss_bytes", peak_rss_bytes()}};
   // Per stage, so that a pass (treelet, refit) can be judged apart from its builder,
   // and per part where a stage timed someone else's work apart from its own.
@@ -368,7 +367,7 @@ int cmd_eval(const EvalCliOptions& o) {
   j["build"] = {{"time_ms", {{"median", 0.0}, {"min", 0.0}, {"max", 0.0}}},
                 {"runs", 0},
                 {"threads", exec.threads()},
-                {"memory_bytes", f.tree.nodes.size() * sizeof(Node) + f.tree.refs.size() * sizeof(uint32_t)}};
+                {"memory_bytes", tree_memory_bytes(f.tree)}};
   add_tree_metrics(j, scene, f.tree, o.ct, o.ci);
   j["valid"] = violations.empty();
   if (!violations.empty()) {

@@ -15,6 +15,7 @@
 #include <sstream>
 
 #include "builders/builder.hpp"
+#include "core/child_process.hpp"
 #include "core/error.hpp"
 #include "core/tree_io.hpp"
 #include "datasets/robustness.hpp"
@@ -131,46 +132,19 @@ struct CaseResult {
 };
 
 CaseResult fork_body(const std::function<void(int)>& body, double timeout_s) {
-  int fds[2];
-  if (::pipe(fds) != 0) throw InternalError("stress: pipe() failed");
-  std::cout.flush();
-  std::cerr.flush();
-  const auto t0 = std::chrono::steady_clock::now();
-  const pid_t pid = ::fork();
-  if (pid < 0) throw InternalError("stress: fork() failed");
-  if (pid == 0) {
-    ::close(fds[0]);
-    ::setpgid(0, 0);
-    // A crash must end the child, not run a handler the parent installed (a test
-    // framework's would report the parent's test as failed from here).
-    for (int sig : {SIGABRT, SIGSEGV, SIGBUS, SIGFPE, SIGILL}) ::signal(sig, SIG_DFL);
-    body(fds[1]);
-    ::close(fds[1]);
-    ::_exit(0);  // skip static destructors shared with the parent (TBB, Embree)
-  }
-  ::close(fds[1]);
-  std::string buf;
-  bool timed_out = false;
-  for (;;) {
-    const double left = timeout_s - std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    if (left <= 0) {
-      timed_out = true;
-      break;
-    }
-    pollfd p{fds[0], POLLIN, 0};
-    const int r = ::poll(&p, 1, int(std::min(left, 1.0) * 1000) + 1);
-    if (r > 0) {
-      char tmp[4096];
-      const ssize_t n = ::read(fds[0], tmp, sizeof tmp);
-      if (n <= 0) break;  // the child closed its end: done or dead
-      buf.append(tmp, n);
-    }
-  }
-  if (timed_out) ::kill(pid, SIGKILL);
-  int status = 0;
-  ::waitpid(pid, &status, 0);
-  ::close(fds[0]);
-  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  ChildOptions opt;
+  opt.timeout_s = timeout_s;
+  opt.own_process_group = true;
+  const ChildResult child = run_in_child(
+      [&](int fd) {
+        body(fd);
+        return 0;
+      },
+      opt);
+  const std::string& buf = child.output;
+  const bool timed_out = child.timed_out;
+  const int status = child.status;
+  const double secs = child.seconds;
 
   // The last complete line is the outcome, or the phase the child was in.
   Json last = Json::object(), phase = "start";

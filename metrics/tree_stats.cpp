@@ -10,7 +10,7 @@ TreeStats tree_stats(const Tree& tree) {
   TreeStats s;
   s.nodes = tree.nodes.size();
   s.refs = tree.refs.size();
-  s.memory_bytes = s.nodes * sizeof(Node) + s.refs * sizeof(uint32_t);
+  s.memory_bytes = tree_memory_bytes(tree);
   if (tree.nodes.empty()) return s;
   // Children have larger indices than their parent (docs/tree-format.md), so one forward pass
   // assigns every depth before it is read.

@@ -7,6 +7,7 @@
 #include <set>
 
 #include "core/error.hpp"
+#include "core/stats.hpp"
 #include "traversal/embree_scene.hpp"
 #include "traversal/traverse.hpp"
 
@@ -15,11 +16,11 @@ namespace bvhlab {
 namespace {
 
 Timing timing_of(std::vector<double> ms) {
-  std::sort(ms.begin(), ms.end());
+  const MedianMinMax s = median_min_max(std::move(ms));
   Timing t;
-  t.min_ms = ms.front();
-  t.max_ms = ms.back();
-  t.median_ms = ms.size() % 2 ? ms[ms.size() / 2] : 0.5 * (ms[ms.size() / 2 - 1] + ms[ms.size() / 2]);
+  t.median_ms = s.median;
+  t.min_ms = s.min;
+  t.max_ms = s.max;
   return t;
 }
 

@@ -116,8 +116,7 @@ bool clip(const Poly& q, int axis, double pos, Poly& left, Poly& right) {
 }
 
 double box_area(const float lo[3], const float hi[3]) {
-  const double ex = double(hi[0]) - lo[0], ey = double(hi[1]) - lo[1], ez = double(hi[2]) - lo[2];
-  return 2.0 * (ex * ey + ey * ez + ez * ex);
+  return surface_area(double(hi[0]) - lo[0], double(hi[1]) - lo[1], double(hi[2]) - lo[2]);
 }
 
 // The fragments of one triangle with `splits` cuts, depth-first (left before right),
