@@ -1,28 +1,43 @@
 #!/usr/bin/python3
-"""Charts of a bvhlab results file (bvhlab.results/1): `bvhlab plot DIR/results.json --out DIR`.
+"""Charts of bvhlab results: `bvhlab plot FILE... --out DIR`.
 
-Draws, for the data the results hold (a chart without data is skipped and said so):
-  1. speed_vs_quality_<scene>: build time (log x) against SAH and against measured
-     node+triangle tests per ray, one point per pipeline, Embree's builders marked,
-     the Pareto front drawn;
-  2. scaling: build time and Mtris/s against triangle count (log-log) per builder,
-     and build time against thread count;
-  3. refit: SAH of the refitted tree / SAH of a rebuild on each frame, and the build
-     time the refit saves, over the frames of an animation experiment;
-  4. metric_vs_measurement: SAH and EPO against measured traversal time per ray, with
-     R^2 and Kendall tau on the chart and in metric_summary.json;
-  5. lod_tradeoff_<scene>: for @lod=R scenes, the error (scene.lod: Hausdorff / bbox
-     diagonal, and the image-space difference of primary hits) against build time and
-     against trace time per ray, one line per pipeline through the levels.
-A `bvhlab advise --json` file (bvhlab.advice/1) gives one chart instead:
-  advice_<scene>: predicted total time (build + N x per-ray) against the ray count
-     N per pipeline, the asked N and the crossovers marked.
-PNG and SVG each. Uses only Debian's matplotlib (python3-matplotlib).
+Inputs, one or more files, charted together:
+  bvhlab.results/1 (`bvhlab run`, `bvhlab merge`: DIR/results.json),
+  bvhlab.result/1 (one result of `bvhlab build --json` or `bvhlab eval --json`),
+  bvhlab.advice/1 (`bvhlab advise --json`: its own chart, below).
+A missing file or one that is none of these: one line on stderr, exit 2.
+
+Charts, each drawn only where the results hold its data (PNG and SVG):
+  speed_vs_quality_<scene>: build time (log x, min-max error bars) against SAH and,
+     per ray set traced, measured node + triangle tests per ray; one point per
+     pipeline, Embree's builders as red squares, the Pareto front dashed, Embree's
+     native scene builds as vertical lines;
+  sweep_<param>_<scene>: per parameter that a sweep varied (a parameter with several
+     values among results that otherwise share their pipeline stages): SAH, build time
+     (min-max error bars) and per ray set Mrays/s (single thread, min-max error bars)
+     against that parameter, the scene's other pipelines as horizontal references;
+  scaling: build time and Mtris/s against triangle count for a scene at several sizes
+     (the same mesh at @subdiv=K, or a proc: scene at several n), and build time
+     against threads for a pipeline run at 2+ thread counts on one scene;
+  refit: over an animation's frames, SAH of each refitted tree / SAH of the same
+     pipeline without its refit stage rebuilt on the frame, and the time it saves;
+  metric_vs_measurement: per ray set, SAH (and EPO) against measured single-thread
+     time per ray, R^2 and Kendall tau per scene (also in metric_summary.json);
+  lod_tradeoff_<scene>: for @lod=R scenes, the error (Hausdorff / bbox diagonal, and
+     the primary hits that differ) against build time and trace time per ray;
+  advice_<scene> (advice files): predicted total time (build + N x per-ray) against
+     the ray count N per pipeline, the asked N and the crossovers marked.
+Every chart skipped is printed with the reason. charts.json (bvhlab.charts/1) lists
+each chart written with its panels: title, axis labels, scales, limits, ticks, the
+series and which carry error bars, and the point labels with their boxes in pixels.
+Build times: embree_* builders count their rtcBuildBVH call alone (build.embree_call_ms).
+Uses only Debian's matplotlib (python3-matplotlib).
 """
 import argparse
 import json
 import math
 import os
+import re
 import sys
 
 
@@ -34,32 +49,117 @@ def fail(msg):
 try:
     import matplotlib
     matplotlib.use("Agg")
+    matplotlib.rcParams["axes.formatter.useoffset"] = False  # ticks as the values, not "+4.08e1"
     import matplotlib.pyplot as plt
+    from matplotlib.collections import LineCollection
+    from matplotlib.text import Annotation, Text
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 except ImportError:
     fail("matplotlib is not installed for /usr/bin/python3 (apt-get install python3-matplotlib)")
 
 RAY_ORDER = ["primary", "diffuse", "shadow", "ao", "random"]
+DPI = 110
+EMBREE_NOTE = "embree_*: the rtcBuildBVH call alone"
+TIME_LABEL = f"build time, median (ms; {EMBREE_NOTE})"
+TIME_AXIS = "build time, median (ms)"  # beside EMBREE_NOTE in the title
+EMBREE_STYLE = dict(marker="s", color="tab:red")
+OURS_STYLE = dict(marker="o", color="tab:blue")
 
 
-def is_embree(p):
-    return p.startswith("embree")
+# ---------------------------------------------------------------- inputs
+
+def read_json(path):
+    try:
+        with open(path) as f:
+            return json.load(f)
+    except OSError as e:
+        fail(f"{path}: {e.strerror}")
+    except (json.JSONDecodeError, UnicodeDecodeError) as e:
+        fail(f"{path}: not valid JSON ({e})")
+
+
+def check_result(path, r, where):
+    if not isinstance(r, dict) or not isinstance(r.get("scene"), dict) or "name" not in r["scene"] \
+            or "pipeline" not in r:
+        fail(f"{path}: {where} is not a bvhlab result (no scene.name or pipeline)")
+    return r
+
+
+def load_inputs(paths):
+    """The results of every results and result file, in the order given, and the advice files."""
+    results, advice = [], []
+    for path in paths:
+        data = read_json(path)
+        schema = data.get("schema") if isinstance(data, dict) else None
+        if schema == "bvhlab.results/1":
+            rs = data.get("results")
+            if not isinstance(rs, list) or not rs:
+                fail(f"{path}: holds no results")
+            results += [check_result(path, r, f"results[{i}]") for i, r in enumerate(rs)]
+        elif schema == "bvhlab.result/1":
+            results.append(check_result(path, data, "the result"))
+        elif schema == "bvhlab.advice/1":
+            advice.append(data)
+        else:
+            fail(f"{path}: not a bvhlab.results/1, bvhlab.result/1 or bvhlab.advice/1 file")
+    return results, advice
+
+
+def machine_of(tool, default):
+    if not tool:
+        return default
+    return f"{tool.get('cpu', default)}, {tool.get('compiler', '')} {tool.get('flags', '')}".strip()
+
+
+# ---------------------------------------------------------------- what a result holds
+
+def measured(r):
+    """A result with a timed build (not a failed configuration, not a tree file read by eval)."""
+    b = r.get("build") or {}
+    return not r.get("error") and "time_ms" in b and b.get("runs", 1) > 0
+
+
+def is_embree(r):
+    """An embree_* builder: its result times the rtcBuildBVH call (build.embree_call_ms).
+    Results written before that field existed are told by the builder's name."""
+    b = r.get("build") or {}
+    if "embree_call_ms" in b:
+        return True
+    return builder_of(r).startswith("embree")
+
+
+def builder_of(r):
+    return (r.get("config") or {}).get("builder") or r["pipeline"].split("+")[0].split(":")[0]
+
+
+def cost_range(r):
+    """What a builder costs, {median, min, max} ms: an embree_* stage's rtcBuildBVH call
+    alone (a user of Embree traces Embree's own nodes; the conversion to bvhlab's format
+    is ours), else the whole build."""
+    b = r["build"]
+    return b.get("embree_call_ms") or b["time_ms"]
 
 
 def cost_ms(r):
-    """What a builder costs: an embree_* stage's rtcBuildBVH call alone (a user of
-    Embree traces Embree's own nodes; the conversion to bvhlab's format is ours), else
-    the whole build."""
-    b = r["build"]
-    return (b.get("embree_call_ms") or b["time_ms"])["median"]
+    return cost_range(r)["median"]
 
 
-TIME_LABEL = "build time, median (ms; embree_*: the rtcBuildBVH call alone)"
+def spread(stats):
+    """(below, above): the error bar lengths of a {median, min, max} timing."""
+    m = stats["median"]
+    return max(0.0, m - stats.get("min", m)), max(0.0, stats.get("max", m) - m)
 
 
 def is_animation(r):
     """Frames of an animation experiment: charted by chart_refit, not per frame."""
+    if (r.get("experiment") or {}).get("refit_to") or r.get("refit"):
+        return True
     name = r["scene"]["name"]
-    return bool(r.get("experiment", {}).get("refit_to")) or "@twist=" in name or "@wave=" in name
+    return "@twist=" in name or "@wave=" in name
+
+
+def passes_of(r):
+    return (r.get("config") or {}).get("passes") or []
 
 
 def stage_ms(r, stage):
@@ -69,8 +169,51 @@ def stage_ms(r, stage):
     return None
 
 
-def builder_of(p):
-    return p.split("+")[0].split(":")[0]
+def ray_stats(r, set_name):
+    s = (r.get("rays") or {}).get(set_name)
+    return s if s and s.get("count", 0) > 0 else None
+
+
+def ray_sets(rs):
+    """The ray sets traced in any of rs, in RAY_ORDER then by name."""
+    names = {k for r in rs for k in (r.get("rays") or {}) if ray_stats(r, k)}
+    return [n for n in RAY_ORDER if n in names] + sorted(names - set(RAY_ORDER))
+
+
+def tests_per_ray(r, set_name):
+    s = ray_stats(r, set_name)
+    return s["node_tests"]["mean"] + s["tri_tests"]["mean"] if s else None
+
+
+def mrays(r, set_name):
+    s = ray_stats(r, set_name)
+    return s.get("mrays_per_s") if s else None
+
+
+def mrays_spread(r, set_name):
+    """Error bars of a single-thread Mrays/s from time_ms_single {median, min, max}: the
+    same rays in the slowest and the fastest run."""
+    s = ray_stats(r, set_name)
+    t = s.get("time_ms_single") if s else None
+    m = s.get("mrays_per_s") if s else None
+    if not t or not m or not t.get("min") or not t.get("max") or not t.get("median"):
+        return 0.0, 0.0
+    return max(0.0, m - m * t["median"] / t["max"]), max(0.0, m * t["median"] / t["min"] - m)
+
+
+def threads_text(*counts):
+    return ", ".join(map(str, counts)) + (" thread" if counts == (1,) else " threads")
+
+
+def safe(s):
+    return "".join(c if c.isalnum() or c in "-_" else "_" for c in s)
+
+
+def group_by(items, key):
+    groups = {}
+    for it in items:
+        groups.setdefault(key(it), []).append(it)
+    return groups
 
 
 def pareto(points):
@@ -83,156 +226,646 @@ def pareto(points):
     return front
 
 
-def save(fig, out, name, written):
-    for ext in ("png", "svg"):
-        path = os.path.join(out, f"{name}.{ext}")
-        fig.savefig(path, dpi=110, bbox_inches="tight")
-        written.append(path)
-    plt.close(fig)
+# ---------------------------------------------------------------- output
+
+class Output:
+    """Where the charts go: the files written, what each chart shows (charts.json) and
+    the charts skipped with why."""
+
+    def __init__(self, out, machine):
+        self.out, self.machine = out, machine
+        self.written, self.skipped, self.charts = [], [], []
+
+    def save(self, fig, name):
+        fig.canvas.draw()
+        panels = [describe_axes(ax) for ax in fig.axes if ax.get_visible() and ax.has_data()]
+        for ext in ("png", "svg"):
+            path = os.path.join(self.out, f"{name}.{ext}")
+            fig.savefig(path, dpi=DPI, bbox_inches="tight")
+            self.written.append(path)
+        plt.close(fig)
+        self.charts.append({"name": name, "panels": panels})
+
+    def skip(self, why):
+        self.skipped.append(why)
+
+    def side_file(self, name, obj):
+        path = os.path.join(self.out, name)
+        with open(path, "w") as f:
+            json.dump(obj, f, indent=2)
+        self.written.append(path)
+
+    def finish(self):
+        self.side_file("charts.json", {"schema": "bvhlab.charts/1", "charts": self.charts, "skipped": self.skipped})
+        for w in self.written:
+            print(w)
+        for s in self.skipped:
+            print(f"skipped {s}")
 
 
-def first_rays(r):
-    rays = r.get("rays") or {}
-    for name in RAY_ORDER:
-        if name in rays and rays[name].get("count", 0) > 0:
-            return name, rays[name]
-    return None, None
+def box(bb):
+    return [round(bb.x0, 1), round(bb.y0, 1), round(bb.x1, 1), round(bb.y1, 1)]
 
 
-def safe(s):
-    return "".join(c if c.isalnum() or c in "-_" else "_" for c in s)
+def visible_ticks(ticks, lim):
+    lo, hi = min(lim), max(lim)
+    return [float(t) for t in ticks if lo <= t <= hi]
 
 
-def chart_speed_quality(results, out, machine, written):
-    scenes = {}
-    for r in results:
-        if r.get("error") or "sah" not in r or is_animation(r):
+def describe_axes(ax):
+    """What a reader sees on one panel, for charts.json."""
+    renderer = ax.figure.canvas.get_renderer()
+    labels = [h for h in ax.get_legend_handles_labels()[1] if not h.startswith("_")]
+    bars = [{"label": c.get_label(), "x": bool(c.has_xerr), "y": bool(c.has_yerr)}
+            for c in ax.containers if hasattr(c, "has_xerr") and not c.get_label().startswith("_")]
+    points = [{"text": t.get_text(), "bbox": box(Text.get_window_extent(t, renderer))}
+              for t in ax.texts if isinstance(t, Annotation) and t.get_gid() == "point_label"]
+    return {"title": ax.get_title(), "xlabel": ax.get_xlabel(), "ylabel": ax.get_ylabel(),
+            "xscale": ax.get_xscale(), "yscale": ax.get_yscale(),
+            "xlim": [float(v) for v in ax.get_xlim()], "ylim": [float(v) for v in ax.get_ylim()],
+            "xticks": visible_ticks(ax.get_xticks(), ax.get_xlim()),
+            "yticks": visible_ticks(ax.get_yticks(), ax.get_ylim()),
+            "series": labels, "errorbars": bars, "point_labels": points,
+            "bbox": box(ax.get_window_extent(renderer))}
+
+
+def panel_grid(n, width=6.4, height=4.8, ncols_max=3):
+    ncols = n if n <= ncols_max else 2 if n == 4 else ncols_max
+    nrows = (n + ncols - 1) // ncols
+    fig, axes = plt.subplots(nrows, ncols, figsize=(width * ncols, height * nrows), squeeze=False, dpi=DPI)
+    flat = [ax for row in axes for ax in row]
+    for ax in flat[n:]:
+        ax.set_visible(False)
+    return fig, flat[:n]
+
+
+def figure_legend(fig, handles, labels, ncol, fontsize=8, handlelength=2.0):
+    """A legend below the panels, returning the height (inches) it takes."""
+    if not labels:
+        return 0.0
+    fig.legend(handles, labels, loc="lower center", bbox_to_anchor=(0.5, 0.0), ncol=ncol, fontsize=fontsize,
+               frameon=False, handlelength=handlelength)
+    return 0.15 + 0.19 * ((len(labels) + ncol - 1) // ncol)
+
+
+def finish_layout(fig, title, legend_axes=None, legend_cols=4, key=None):
+    """Suptitle on top, below the panels one legend for the whole figure (so it covers
+    no data) and the key of numbered points, then the layout fixed: point labels are
+    placed after this. Called again, it replaces the legends."""
+    for leg in list(fig.legends):
+        leg.remove()
+    fig.suptitle(title, fontsize=10)
+    handles, labels = {}, []
+    for ax in legend_axes or []:
+        for h, lab in zip(*ax.get_legend_handles_labels()):
+            if lab not in handles and not lab.startswith("_"):
+                handles[lab] = h
+                labels.append(lab)
+    inches = figure_legend(fig, [handles[l] for l in labels], labels, legend_cols)
+    if key:
+        ncol = max(1, int(fig.get_figwidth() * 14 / (max(map(len, key)) + 4)))
+        height = figure_legend(fig, [plt.Line2D([], [], ls="none")] * len(key), key, ncol, fontsize=7, handlelength=0)
+        fig.legends[-1].set_bbox_to_anchor((0.5, inches / fig.get_figheight()), transform=fig.transFigure)
+        inches += height
+    fig.tight_layout(rect=[0, min(0.45, inches / fig.get_figheight()), 1, 1])  # it leaves room for the suptitle
+
+
+# ---------------------------------------------------------------- point labels
+
+DIRECTIONS = [(1, 1), (1, -1), (-1, 1), (-1, -1), (1, 0), (-1, 0), (0, 1), (0, -1)]
+RADII = [5, 12, 22, 34, 48]  # points
+CLEAR = 1.0  # pixels² of overlap (or outside the axes) below which a place is clear
+
+
+def overlap(a, b):
+    w = min(a[2], b[2]) - max(a[0], b[0])
+    h = min(a[3], b[3]) - max(a[1], b[1])
+    return w * h if w > 0 and h > 0 else 0.0
+
+
+def outside(b, frame):
+    return (b[2] - b[0]) * (b[3] - b[1]) - overlap(b, frame)
+
+
+def line_boxes(ax, step=5.0, half=2.0):
+    """Small display boxes along the data lines of ax (error bars, the Pareto front),
+    which a label should rather not cover; the full-height reference lines are left out."""
+    polylines = [l.get_xydata() for l in ax.lines if l.get_transform() == ax.transData]
+    for c in ax.collections:
+        if isinstance(c, LineCollection):
+            polylines += c.get_segments()
+    boxes = []
+    for line in polylines:
+        pts = ax.transData.transform(line)
+        for (x0, y0), (x1, y1) in zip(pts[:-1], pts[1:]):
+            n = max(1, int(math.hypot(x1 - x0, y1 - y0) / step))
+            for k in range(n + 1):
+                x, y = x0 + (x1 - x0) * k / n, y0 + (y1 - y0) * k / n
+                boxes.append([x - half, y - half, x + half, y + half])
+    return boxes
+
+
+def ring(radius):
+    """The offsets (points) tried at one distance from a point, with the alignment that
+    keeps the text on that side: [(offset, ha, va)]."""
+    out = []
+    for dx, dy in DIRECTIONS:
+        k = 0.75 if dx and dy else 1.0
+        out.append(((dx * radius * k, dy * radius * k), "left" if dx > 0 else "right" if dx < 0 else "center",
+                    "bottom" if dy > 0 else "top" if dy < 0 else "center"))
+    return out
+
+
+def best_place(probe, renderer, hard, soft, frame):
+    """The place for one label (probe, at its point) as (score, offset, ha, va, box,
+    radius); score[0] is True where no place was clear of hard boxes and the frame."""
+    best = None
+    for radius in RADII:
+        for off, ha, va in ring(radius):
+            probe.xyann = off
+            probe.set_ha(ha)
+            probe.set_va(va)
+            probe.update_positions(renderer)
+            b = box(Text.get_window_extent(probe, renderer))
+            bad = sum(overlap(b, h) for h in hard) + 8 * outside(b, frame)
+            score = (bad >= CLEAR, bad, sum(overlap(b, s) for s in soft) + 2 * radius)
+            if best is None or score < best[0]:
+                best = (score, off, ha, va, b, radius)
+        if not best[0][0] and best[0][2] <= 2 * radius:  # clear, and on no line
+            break
+    return best
+
+
+def plan_labels(ax, items, fontsize=7, force=False):
+    """Where each label of items [(x, y, text)] goes: it tries offsets around its point,
+    nearest first. A place is clear when its box stays inside the axes and off every
+    marker and the labels placed so far; among clear places the one covering least of
+    the lines (error bars, front) and nearest wins. Returns [(x, y, text, offset, ha,
+    va, radius)]; None when some label found no clear place, unless force (then the
+    least bad place)."""
+    fig = ax.figure
+    fig.canvas.draw()  # the limits (autoscaled lazily) and the layout, fixed from here on
+    ax.set_xlim(ax.get_xlim())
+    ax.set_ylim(ax.get_ylim())
+    renderer = fig.canvas.get_renderer()
+    pad = 4 * fig.dpi / 72.0  # a marker's half-width, in pixels
+    centres = [ax.transData.transform((x, y)) for x, y, _ in items]
+    hard = [[cx - pad, cy - pad, cx + pad, cy + pad] for cx, cy in centres]
+    soft, frame, plan = line_boxes(ax), box(ax.get_window_extent(renderer)), []
+    probe = ax.annotate("", (0, 0), textcoords="offset points", xytext=(0, 0), fontsize=fontsize)
+    for i in sorted(range(len(items)), key=lambda i: tuple(centres[i])):
+        x, y, text = items[i]
+        probe.xy = (x, y)
+        probe.set_text(text)
+        (not_clear, _, _), off, ha, va, b, radius = best_place(probe, renderer, hard, soft, frame)
+        if not_clear and not force:
+            plan = None
+            break
+        hard.append(b)
+        plan.append((x, y, text, off, ha, va, radius))
+    probe.remove()
+    return plan
+
+
+def draw_labels(ax, plan, fontsize=7):
+    """Draws a plan of plan_labels; labels away from their point get a thin leader line."""
+    for x, y, text, off, ha, va, radius in plan:
+        arrow = dict(arrowstyle="-", color="0.55", lw=0.5, shrinkA=0, shrinkB=2) if radius > RADII[0] else None
+        t = ax.annotate(text, (x, y), textcoords="offset points", xytext=off, ha=ha, va=va, fontsize=fontsize,
+                        arrowprops=arrow, annotation_clip=False)
+        t.set_gid("point_label")
+
+
+def label_points(fig, axes, items, layout):
+    """Names on the points where every name finds a clear place, else numbers on the
+    points (the same number for a pipeline on every panel, in order of build time) and
+    a key of them below the panels. layout(key) fixes the figure's layout."""
+    layout(None)
+    plans = []
+    for ax, its in zip(axes, items):
+        plans.append(plan_labels(ax, its))
+        if plans[-1] is None:
+            break
+    else:
+        for ax, plan in zip(axes, plans):
+            draw_labels(ax, plan)
+        return
+    names = []
+    for x, _, text in sorted(it for its in items for it in its):
+        if text not in names:
+            names.append(text)
+    number = {n: str(i + 1) for i, n in enumerate(names)}
+    layout([f"{number[n]}: {n}" for n in names])
+    for ax, its in zip(axes, items):
+        draw_labels(ax, plan_labels(ax, [(x, y, number[t]) for x, y, t in its], force=True))
+
+
+# ---------------------------------------------------------------- speed vs quality
+
+def sah_label(r):
+    return "SAH cost (ct=%g, ci=%g)" % (r["sah"]["ct"], r["sah"]["ci"])
+
+
+def draw_points(ax, rs, fy):
+    """Build time (x, min-max bars) against fy per result; Embree's builders apart.
+    Returns [(x, y, label)] for the point labels."""
+    items = []
+    for emb, style, label in ((False, OURS_STYLE, "bvhlab builders"), (True, EMBREE_STYLE, "Embree rtcBuildBVH")):
+        pts = [(cost_ms(r), fy(r), spread(cost_range(r)), r["pipeline"]) for r in rs
+               if is_embree(r) == emb and fy(r) is not None and cost_ms(r) > 0]
+        if not pts:
             continue
-        scenes.setdefault((r["scene"]["name"], r["build"]["threads"]), []).append(r)
-    multi_threads = len({t for _, t in scenes}) > 1
-    for (scene, threads), rs in scenes.items():
-        set_name, _ = first_rays(rs[0])
-        ncols = 2 if set_name else 1
-        fig, axes = plt.subplots(1, ncols, figsize=(7 * ncols, 5.2), squeeze=False)
-        panels = [("SAH cost (ct=%g, ci=%g)" % (rs[0]["sah"]["ct"], rs[0]["sah"]["ci"]),
-                   lambda r: r["sah"]["cost"])]
-        if set_name:
-            panels.append((f"measured node + triangle tests per {set_name} ray",
-                           lambda r: (first_rays(r)[1]["node_tests"]["mean"] + first_rays(r)[1]["tri_tests"]["mean"])
-                           if first_rays(r)[1] else None))
-        for ax, (ylabel, fy) in zip(axes[0], panels):
-            pts = []
-            for r in rs:
-                x, y = cost_ms(r), fy(r)
-                if y is None or x <= 0:
-                    continue
-                pts.append((x, y))
-                emb = is_embree(r["pipeline"])
-                ax.scatter([x], [y], marker="s" if emb else "o", s=46,
-                           color="tab:red" if emb else "tab:blue", zorder=3)
-                ax.annotate(r["pipeline"], (x, y), textcoords="offset points", xytext=(4, 4), fontsize=7)
-            if pts:
-                f = pareto(pts)
-                ax.plot([p[0] for p in f], [p[1] for p in f], "--", color="gray", lw=1, label="Pareto front", zorder=2)
-            # Embree's production BVH (rtcCommitScene), when the results timed it.
-            native = next((r["embree_native"] for r in rs if "build_time_ms" in r.get("embree_native", {})), None)
-            if native:
-                for q, ls in [(native, ":")] + [(o, "-.") for o in native.get("other", []) if "build_time_ms" in o]:
-                    ax.axvline(q["build_time_ms"]["median"], color="tab:red", ls=ls, lw=1,
-                               label=f"Embree native build ({q['quality']})")
-            ax.set_xscale("log")
-            ax.set_xlabel(TIME_LABEL.replace("median (ms;", "median (ms, log scale;"))
-            ax.set_ylabel(ylabel)
+        ax.errorbar([p[0] for p in pts], [p[1] for p in pts],
+                    xerr=[[p[2][0] for p in pts], [p[2][1] for p in pts]], ls="none", ms=6, capsize=2,
+                    elinewidth=0.8, zorder=3, label=label, **style)
+        items += [(p[0], p[1], p[3]) for p in pts]
+    front = pareto([(x, y) for x, y, _ in items])
+    if len(front) > 1:
+        ax.plot([p[0] for p in front], [p[1] for p in front], "--", color="gray", lw=1, label="Pareto front", zorder=2)
+    return items
+
+
+def draw_native(ax, rs):
+    """Embree's production BVH (rtcCommitScene), when the results timed it: its build
+    times as vertical lines. Returns them."""
+    native = next((r["embree_native"] for r in rs if "build_time_ms" in (r.get("embree_native") or {})), None)
+    if not native:
+        return []
+    xs = []
+    for q, ls in [(native, ":")] + [(o, "-.") for o in native.get("other", []) if "build_time_ms" in o]:
+        xs.append(q["build_time_ms"]["median"])
+        ax.axvline(xs[-1], color="tab:red", ls=ls, lw=1, label=f"Embree native scene build ({q['quality']}, median)")
+    return xs
+
+
+def chart_speed_quality(results, o):
+    ok = [r for r in results if measured(r) and "sah" in r and not is_animation(r)]
+    groups = group_by(ok, lambda r: (r["scene"]["name"], r["build"]["threads"]))
+    multi_threads = len({t for _, t in groups}) > 1
+    if not groups:
+        o.skip("speed_vs_quality: no result with a build and its SAH")
+    for (scene, threads), rs in groups.items():
+        panels = [(sah_label(rs[0]), lambda r: r["sah"]["cost"])]
+        panels += [(f"node + triangle tests per {s} ray (measured mean)", lambda r, s=s: tests_per_ray(r, s))
+                   for s in ray_sets(rs)]
+        fig, axes = panel_grid(len(panels), 6.8, 5.6)
+        labels = []
+        for ax, (ylabel, fy) in zip(axes, panels):
+            labels.append(draw_points(ax, rs, fy))
+            log_axis(ax, "x", [x for x, _, _ in labels[-1]] + draw_native(ax, rs))
+            ax.set(xlabel=TIME_LABEL.replace("median (ms;", "median, min-max bars (ms, log;"), ylabel=ylabel,
+                   title=ylabel.split(" (")[0])
             ax.grid(True, which="both", alpha=0.3)
-            ax.scatter([], [], marker="s", color="tab:red", label="Embree rtcBuildBVH")
-            ax.scatter([], [], marker="o", color="tab:blue", label="bvhlab builders")
-            ax.legend(fontsize=8, loc="upper right")
+            ax.margins(0.12)
         tri = rs[0]["scene"]["triangles"]
-        fig.suptitle(f"Speed vs quality: {scene} ({tri:,} triangles), {rs[0]['build']['threads']} threads\n{machine}",
-                     fontsize=10)
-        suffix = f"_t{threads}" if multi_threads else ""
-        save(fig, out, f"speed_vs_quality_{safe(scene)}{suffix}", written)
+        title = f"Speed vs quality: {scene} ({tri:,} triangles), {threads_text(threads)}\n{o.machine}"
+        label_points(fig, axes, labels, lambda key: finish_layout(fig, title, axes, key=key))
+        o.save(fig, f"speed_vs_quality_{safe(scene)}" + (f"_t{threads}" if multi_threads else ""))
 
 
-def chart_scaling(results, out, machine, written):
-    ok = [r for r in results if not r.get("error") and "build" in r and not is_animation(r)]
-    by_builder = {}
-    for r in ok:
-        by_builder.setdefault(r["pipeline"], []).append(r)
-    sizes = {r["scene"]["triangles"] for r in ok}
-    threads = {r["build"]["threads"] for r in ok}
-    if len(sizes) < 2 and len(threads) < 2:
-        return "scaling: needs several scene sizes or thread counts"
-    fig, axes = plt.subplots(1, 3, figsize=(18, 5.2))
-    for p, rs in sorted(by_builder.items()):
-        style = dict(marker="s" if is_embree(p) else "o", ls="-", lw=1, ms=4)
-        max_t = max(r["build"]["threads"] for r in rs)
-        pts = sorted((r["scene"]["triangles"], cost_ms(r)) for r in rs
-                     if r["build"]["threads"] == max_t and r["scene"]["triangles"] > 0)
-        if len(pts) >= 2:
-            axes[0].plot([a for a, _ in pts], [b for _, b in pts], label=p, **style)
-            axes[1].plot([a for a, _ in pts], [a / b / 1e3 for a, b in pts], label=p, **style)
-        big = max(r["scene"]["triangles"] for r in rs)
-        tp = sorted((r["build"]["threads"], cost_ms(r)) for r in rs if r["scene"]["triangles"] == big)
-        if len(tp) >= 2:
-            axes[2].plot([a for a, _ in tp], [b for _, b in tp], label=p, **style)
-    axes[0].set(xscale="log", yscale="log", xlabel="triangles", ylabel=TIME_LABEL,
-                title="build time vs scene size (most threads)")
-    axes[1].set(xscale="log", yscale="log", xlabel="triangles", ylabel="Mtris/s", title="build throughput")
-    axes[2].set(xlabel="threads", ylabel=TIME_LABEL, title="build time vs threads (largest scene)")
+# ---------------------------------------------------------------- parameter sweeps
+
+def stages_of(r):
+    """The pipeline's stages: its builder and its passes in order."""
+    return (builder_of(r),) + tuple(p.get("pass", "?") for p in passes_of(r))
+
+
+def params_of(r):
+    """Every resolved parameter of a result: builder and common keys by name, a pass's
+    keys as pass.key (pass#k.key for the k-th repeat of a pass)."""
+    cfg = r.get("config") or {}
+    out = {k: v for k, v in cfg.items() if k not in ("builder", "passes")}
+    seen = {}
+    for p in passes_of(r):
+        name = p.get("pass", "?")
+        seen[name] = seen.get(name, 0) + 1
+        prefix = name if seen[name] == 1 else f"{name}#{seen[name]}"
+        out.update({f"{prefix}.{k}": v for k, v in p.items() if k != "pass"})
+    return {k: json.dumps(v) if isinstance(v, (list, dict)) else v for k, v in out.items()}
+
+
+def swept_params(rs):
+    """Parameters with several values among results sharing their pipeline stages."""
+    values = {}
+    for r in rs:
+        for k, v in params_of(r).items():
+            values.setdefault(k, set()).add(v)
+    return sorted(k for k, vs in values.items() if len(vs) > 1)
+
+
+def find_sweeps(results):
+    """{(scene, param): [(series label, threads, results)]}, a series per thread count
+    and value of the other swept parameters, and {scene: results in no sweep}."""
+    ok = [r for r in results if measured(r) and "sah" in r and r.get("config") and not is_animation(r)]
+    sweeps, in_sweep = {}, set()
+    for (scene, stages), rs in group_by(ok, lambda r: (r["scene"]["name"], stages_of(r))).items():
+        swept = swept_params(rs)
+        for param in swept:
+            others = [k for k in swept if k != param]
+
+            def series_key(r):
+                return (r["build"]["threads"],) + tuple(str(params_of(r).get(k)) for k in others)
+            for sub_key, sub in group_by(rs, series_key).items():
+                if len({params_of(r).get(param) for r in sub}) < 2:
+                    continue
+                label = "+".join(stages) + "".join(f", {k}={v}" for k, v in zip(others, sub_key[1:]))
+                sweeps.setdefault((scene, param), []).append((label, sub_key[0], sub))
+                in_sweep.update(id(r) for r in sub)
+    rest = group_by([r for r in ok if id(r) not in in_sweep], lambda r: r["scene"]["name"])
+    return sweeps, rest
+
+
+def sweep_axis(ax, param, values):
+    """x = the parameter: log scale when it spans more than 8x, ticks at the values (in
+    order, evenly spaced, where they are not numbers). Returns value -> x."""
+    ax.set_xlabel(param)
+    if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):
+        cats = sorted({str(v) for v in values})
+        ax.set_xticks(range(len(cats)), cats)
+        return lambda v: cats.index(str(v))
+    vals = sorted(set(values))
+    if vals[0] > 0 and vals[-1] / vals[0] > 8:
+        ax.set_xscale("log", base=2 if all(float(v).is_integer() for v in vals) else 10)
+        ax.set_xlabel(param + " (log scale)")
+    ax.set_xticks(vals, [f"{v:g}" for v in vals])
+    ax.xaxis.set_minor_formatter(NullFormatter())
+    return float
+
+
+def sweep_panels(rs):
+    """(title, y label, value, error bars) of each panel of a sweep chart."""
+    none = lambda r: (0.0, 0.0)
+    panels = [("SAH cost", sah_label(rs[0]), lambda r: r["sah"]["cost"], none),
+              ("build time, median, min-max bars", "ms (embree_*: the rtcBuildBVH call alone)", cost_ms,
+               lambda r: spread(cost_range(r)))]
+    for s in ray_sets(rs):
+        if any(mrays(r, s) for r in rs):
+            panels.append((f"{s} rays, 1 thread", "Mrays/s (median, min-max bars)", lambda r, s=s: mrays(r, s),
+                           lambda r, s=s: mrays_spread(r, s)))
+        else:
+            panels.append((f"{s} rays", f"node + triangle tests per {s} ray", lambda r, s=s: tests_per_ray(r, s), none))
+    return panels
+
+
+def draw_sweep_series(ax, series, param, to_x, fy, fe, several_threads):
+    for k, (label, t, sub) in enumerate(series):
+        pts = sorted((to_x(params_of(r)[param]), fy(r), fe(r)) for r in sub if fy(r) is not None)
+        if pts:
+            ax.errorbar([p[0] for p in pts], [p[1] for p in pts], yerr=[[p[2][0] for p in pts], [p[2][1] for p in pts]],
+                        marker="o", ms=4, lw=1.2, capsize=3, color=f"C{k % 10}",
+                        label=label + (f", {threads_text(t)}" if several_threads else ""))
+
+
+def draw_references(ax, refs, fy, threads_shown, several_threads, first_colour):
+    """The scene's other pipelines as horizontal lines. The panel's range is the sweep's
+    (widened by half its height to take in near references); a reference beyond it is
+    named at the panel's edge with its value, so it does not flatten the sweep."""
+    ax.autoscale_view()
+    lo, hi = ax.get_ylim()
+    pad = 0.5 * (hi - lo)
+    beyond = {True: [], False: []}
+    for k, r in enumerate(refs):
+        y = fy(r)
+        if y is None or r["build"]["threads"] not in threads_shown:
+            continue
+        label = r["pipeline"] + (f", {threads_text(r['build']['threads'])}" if several_threads else "")
+        if lo - pad <= y <= hi + pad:
+            ax.axhline(y, ls=(0, (4, 2)), lw=1, color=f"C{(first_colour + k) % 10}", label=f"{label} (reference)")
+            lo, hi = min(lo, y), max(hi, y)
+        else:
+            beyond[y > hi].append(f"{label}: {y:.3g}")
+    room = 0.08 * (hi - lo)  # for the notes of references beyond the panel
+    ax.set_ylim(lo - room * bool(beyond[False]), hi + room * bool(beyond[True]))
+    for above, names in beyond.items():
+        if names:
+            ax.text(0.99, 0.98 if above else 0.02, ("above: " if above else "below: ") + ", ".join(names),
+                    transform=ax.transAxes, ha="right", va="top" if above else "bottom", fontsize=7, color="0.3",
+                    bbox=dict(facecolor="white", alpha=0.8, edgecolor="none", pad=1))
+
+
+def chart_sweeps(results, o):
+    sweeps, rest = find_sweeps(results)
+    if not sweeps:
+        o.skip("sweep_<param>_<scene>: no parameter takes several values among results of one pipeline")
+    for (scene, param), series in sorted(sweeps.items()):
+        rs = [r for _, _, sub in series for r in sub]
+        threads = {t for _, t, _ in series}
+        refs = (rest.get(scene) or [])[:8]
+        panels = sweep_panels(rs + refs)
+        fig, axes = panel_grid(len(panels), 6.0, 4.6)
+        for ax, (title, ylabel, fy, fe) in zip(axes, panels):
+            to_x = sweep_axis(ax, param, [params_of(r)[param] for r in rs])
+            draw_sweep_series(ax, series, param, to_x, fy, fe, len(threads) > 1)
+            draw_references(ax, refs, fy, threads, len(threads) > 1, len(series))
+            ax.set(title=title, ylabel=ylabel)
+            ax.grid(True, which="both", alpha=0.3)
+        tri = rs[0]["scene"]["triangles"]
+        finish_layout(fig, f"Sweep of {param}: {scene} ({tri:,} triangles), "
+                           f"{threads_text(*sorted(threads))}\n{o.machine}", axes, legend_cols=3)
+        o.save(fig, f"sweep_{safe(param)}_{safe(scene)}")
+
+
+# ---------------------------------------------------------------- scaling
+
+SUBDIV = re.compile(r"@subdiv=\d+")
+PROC_N = re.compile(r"^(proc:[^:@]+)(?::([^@]*))?")
+
+
+def size_base(name):
+    """The scene a name is at some size of: X@subdiv=K and X are one mesh at several
+    sizes, and so are proc:NAME scenes differing only in n."""
+    name = SUBDIV.sub("", name)
+    m = PROC_N.match(name)
+    if not m:
+        return name
+    keys = [k for k in (m.group(2) or "").split(",") if k and not k.startswith("n=")]
+    return m.group(1) + (":" + ",".join(keys) if keys else "") + name[m.end():]
+
+
+def size_series(ok):
+    """{base scene: results} of the bases seen at 2+ triangle counts."""
+    fam = group_by(ok, lambda r: size_base(r["scene"]["name"]))
+    return {b: rs for b, rs in fam.items() if len({r["scene"]["triangles"] for r in rs}) >= 2}
+
+
+def thread_series(ok):
+    """{pipeline: (scene, results)}: per pipeline, the largest scene it ran at 2+ thread counts."""
+    out = {}
+    for (p, scene), rs in group_by(ok, lambda r: (r["pipeline"], r["scene"]["name"])).items():
+        if len({r["build"]["threads"] for r in rs}) < 2:
+            continue
+        if p not in out or rs[0]["scene"]["triangles"] > out[p][1][0]["scene"]["triangles"]:
+            out[p] = (scene, rs)
+    return out
+
+
+def plain_number(v, _pos=None):
+    return f"{v:,.0f}" if v >= 10 else f"{v:g}"
+
+
+def auto_log(ax, axis, values):
+    """A log scale where the values span more than 8x."""
+    values = [v for v in values if v > 0]
+    if values and max(values) / min(values) > 8:
+        log_axis(ax, axis, values)
+
+
+def log_axis(ax, axis, values):
+    """A log scale; where the values span up to 100x its ticks are written out, at 1, 2
+    and 5 times the powers of ten (every multiple up to 10x)."""
+    values = [v for v in values if v > 0]
+    a = getattr(ax, f"{axis}axis")
+    getattr(ax, f"set_{axis}scale")("log")
+    span = max(values) / min(values) if values else math.inf
+    if span <= 100:
+        a.set_major_locator(LogLocator(base=10, subs=range(1, 10) if span <= 10 else (1, 2, 5)))
+        a.set_major_formatter(FuncFormatter(plain_number))
+        a.set_minor_formatter(NullFormatter())
+
+
+def colours(pipelines):
+    """One colour per pipeline, the same on every panel of a chart."""
+    return {p: f"C{i % 10}" for i, p in enumerate(sorted(set(pipelines)))}
+
+
+def draw_sizes(ax_time, ax_rate, families, colour):
+    xs, ts, rates = [], [], []
+    for k, (base, rs) in enumerate(sorted(families.items())):
+        for p, prs in sorted(group_by(rs, lambda r: r["pipeline"]).items()):
+            max_t = max(r["build"]["threads"] for r in prs)
+            pts = sorted((r["scene"]["triangles"], cost_ms(r), spread(cost_range(r))) for r in prs
+                         if r["build"]["threads"] == max_t and r["scene"]["triangles"] > 0)
+            if len(pts) < 2:
+                continue
+            label = p + (f" ({base})" if len(families) > 1 else "") + f", {threads_text(max_t)}"
+            style = dict(marker="s" if is_embree(prs[0]) else "o", ms=4, lw=1, label=label, color=colour[p],
+                         ls=["-", "--", ":", "-."][k % 4])
+            ax_time.errorbar([a for a, _, _ in pts], [b for _, b, _ in pts],
+                             yerr=[[e[0] for _, _, e in pts], [e[1] for _, _, e in pts]], capsize=2, **style)
+            ax_rate.plot([a for a, _, _ in pts], [a / b / 1e3 for a, b, _ in pts], **style)
+            xs += [a for a, _, _ in pts]
+            ts += [b for _, b, _ in pts]
+            rates += [a / b / 1e3 for a, b, _ in pts]
+    for ax, ys in ((ax_time, ts), (ax_rate, rates)):
+        auto_log(ax, "x", xs)
+        auto_log(ax, "y", ys)
+    ax_time.set(xlabel="triangles", ylabel=TIME_AXIS, title="build time vs scene size (most threads)")
+    ax_rate.set(xlabel="triangles", ylabel="Mtris/s (triangles / median build time)", title="build throughput")
+
+
+def draw_threads(ax, series, colour):
+    for p, (scene, rs) in sorted(series.items()):
+        pts = sorted((r["build"]["threads"], cost_ms(r), spread(cost_range(r))) for r in rs)
+        ax.errorbar([a for a, _, _ in pts], [b for _, b, _ in pts],
+                    yerr=[[e[0] for _, _, e in pts], [e[1] for _, _, e in pts]], color=colour[p],
+                    marker="s" if is_embree(rs[0]) else "o", ms=4, lw=1, capsize=2, label=f"{p} ({scene})")
+    counts = sorted({r["build"]["threads"] for _, rs in series.values() for r in rs})
+    ax.set_xticks(counts, [str(c) for c in counts])
+    ax.set(xlabel="threads", ylabel=TIME_AXIS, title="build time vs threads (largest scene each ran on)")
+
+
+def listed(names, most=6):
+    names = sorted(names)
+    return ", ".join(names[:most]) + (f" and {len(names) - most} more" if len(names) > most else "")
+
+
+def chart_scaling(results, o):
+    ok = [r for r in results if measured(r) and not is_animation(r)]
+    if not ok:
+        o.skip("scaling: no measured build outside an animation")
+        return
+    families, threads = size_series(ok), thread_series(ok)
+    if not families:
+        o.skip(f"scaling (size panels): the scenes ({listed({r['scene']['name'] for r in ok})}) are not one mesh "
+               "at several sizes (the size series takes X with X@subdiv=K, or proc: scenes differing only in n)")
+    if not threads:
+        o.skip("scaling (threads panel): no pipeline ran at 2+ thread counts on one scene")
+    if not families and not threads:
+        return
+    fig, axes = panel_grid(2 * bool(families) + bool(threads), 6.4, 5.0)
+    colour = colours(r["pipeline"] for r in ok)
+    if families:
+        draw_sizes(axes[0], axes[1], families, colour)
+    if threads:
+        draw_threads(axes[-1], threads, colour)
     for ax in axes:
         ax.grid(True, which="both", alpha=0.3)
-        if ax.get_legend_handles_labels()[0]:
-            ax.legend(fontsize=7)
-    fig.suptitle(f"Scaling\n{machine}", fontsize=10)
-    save(fig, out, "scaling", written)
-    return None
+        ax.legend(fontsize=7, loc="best")
+    finish_layout(fig, f"Scaling: build time, median with min-max bars ({EMBREE_NOTE})\n{o.machine}")
+    o.save(fig, "scaling")
 
 
-def chart_refit(results, out, machine, written):
-    refits = [r for r in results if r.get("experiment", {}).get("refit_to") and not r.get("error")]
-    if not refits:
-        return "refit: no animation results"
-    rebuilds = {}
-    for r in results:
-        if not r.get("error") and "@" in r["scene"]["name"] and not r.get("experiment", {}).get("refit_to"):
-            rebuilds.setdefault(r["scene"]["name"], []).append(r)
-    fig, axes = plt.subplots(1, 2, figsize=(13, 5))
-    series = {}
+# ---------------------------------------------------------------- refit
+
+REFIT_STAGE = re.compile(r"\+refit(?=[:+]|$)(:[^+]*)?")
+
+
+def without_refit(r):
+    """The pipeline that rebuilds what r refits: r's pipeline without its refit stage."""
+    return REFIT_STAGE.sub("", r["pipeline"])
+
+
+def same_without_refit(r, rb):
+    """rb is r's pipeline less the refit stage: by config where both have it, else by name."""
+    if r.get("config") and rb.get("config"):
+        a = dict(r["config"], passes=[p for p in passes_of(r) if p.get("pass") != "refit"])
+        return a == rb["config"]
+    return rb["pipeline"] == without_refit(r)
+
+
+def refit_series(refits, rebuilds, o):
+    """{label: [(amplitude, SAH ratio, ms saved)]}; a pipeline whose rebuild is absent is skipped and said so."""
+    series, missing = {}, set()
     for r in refits:
         frame = r["experiment"]["refit_to"]
-        base = r["pipeline"].split("+refit")[0]
-        cands = [b for b in rebuilds.get(frame, []) if b["pipeline"] == base] or rebuilds.get(frame, [])
-        if not cands:
-            continue
-        rb = cands[0]
-        amp = float(frame.rsplit("=", 1)[1])
-        # The refit pipeline's own time includes its frame-0 build; what an animation
-        # pays per frame is the refit stage alone.
+        rb = next((b for b in rebuilds.get(frame, []) if same_without_refit(r, b)), None)
         refit_ms = stage_ms(r, "refit")
+        if rb is None:
+            missing.add(r["pipeline"])
+            continue
         if refit_ms is None:
             continue
-        series.setdefault(r["pipeline"], []).append(
+        # The refit pipeline's own time includes its frame-0 build; what an animation
+        # pays per frame is the refit stage alone.
+        amp = float(frame.rsplit("=", 1)[1])
+        label = f"{r['pipeline']} vs {without_refit(r)} rebuilt per frame"
+        series.setdefault(label, []).append(
             (amp, r["sah"]["cost"] / rb["sah"]["cost"], rb["build"]["time_ms"]["median"] - refit_ms))
+    for p in sorted(missing):
+        o.skip(f"refit series {p}: the results hold no rebuild of {REFIT_STAGE.sub('', p)} "
+               "(the same pipeline without its refit stage) on the frames")
+    return series
+
+
+def chart_refit(results, o):
+    refits = [r for r in results if (r.get("experiment") or {}).get("refit_to") and measured(r)]
+    if not refits:
+        o.skip("refit: no animation results")
+        return
+    rebuilds = group_by([r for r in results if measured(r) and not (r.get("experiment") or {}).get("refit_to")],
+                        lambda r: r["scene"]["name"])
+    series = refit_series(refits, rebuilds, o)
     if not series:
-        plt.close(fig)
-        return "refit: no rebuilds to compare with"
-    for p, pts in series.items():
+        o.skip("refit: no refit pipeline has its rebuild (the same pipeline without the refit stage) to compare with")
+        return
+    fig, axes = panel_grid(2, 6.8, 5.0)
+    for label, pts in sorted(series.items()):
         pts.sort()
-        axes[0].plot([a for a, _, _ in pts], [q for _, q, _ in pts], marker="o", label=p)
-        axes[1].plot([a for a, _, _ in pts], [s for _, _, s in pts], marker="o", label=p)
+        axes[0].plot([a for a, _, _ in pts], [q for _, q, _ in pts], marker="o", label=label)
+        axes[1].plot([a for a, _, _ in pts], [s for _, _, s in pts], marker="o", label=label)
     axes[0].axhline(1.0, color="gray", lw=0.8)
-    axes[0].set(xlabel="deformation (frame amplitude)", ylabel="SAH refit / SAH rebuild", title="refit quality loss")
-    axes[1].set(xlabel="deformation (frame amplitude)", ylabel="rebuild ms - refit ms (medians)",
+    axes[0].set(xlabel="deformation (frame amplitude)", ylabel="SAH refitted / SAH rebuilt", title="refit quality loss")
+    axes[1].set(xlabel="deformation (frame amplitude)", ylabel="rebuild ms - refit stage ms (medians)",
                 title="time saved per frame by refitting")
     for ax in axes:
         ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=8)
     base = refits[0]["scene"]["name"].split("@twist=")[0].split("@wave=")[0]
-    fig.suptitle(f"Refit over an animation: {base}\n{machine}", fontsize=10)
-    save(fig, out, "refit", written)
-    return None
+    finish_layout(fig, f"Refit over an animation: {base}, each refit against the same pipeline without "
+                       f"its refit stage\n{o.machine}", axes, legend_cols=2)
+    o.save(fig, "refit")
 
+
+# ---------------------------------------------------------------- metrics vs measurement
 
 def kendall_tau(xs, ys):
     n, s = len(xs), 0
@@ -252,96 +885,113 @@ def r_squared(xs, ys):
     return (sxy * sxy / (sxx * syy)) if sxx > 0 and syy > 0 else float("nan")
 
 
-def chart_metrics(results, out, machine, written):
+def metric_points(results, set_name):
+    """(scene, pipeline, SAH, EPO or None, ns per ray) of each result that traced set_name."""
     pts = []
     for r in results:
-        if r.get("error") or r.get("experiment", {}).get("refit_to"):
+        m = mrays(r, set_name)
+        if r.get("error") or is_animation(r) or "sah" not in r or not m:
             continue
-        name, rs = first_rays(r)
-        if not rs or not rs.get("mrays_per_s"):
-            continue
-        ns = 1e3 / rs["mrays_per_s"]  # ns per ray
-        pts.append((r["scene"]["name"], name, r["pipeline"], r["sah"]["cost"], (r.get("epo") or {}).get("cost"), ns))
-    if len(pts) < 3:
-        return "metric_vs_measurement: needs at least 3 traced results"
-    summary = {"schema": "bvhlab.metric_summary/1", "per_scene": {}}
-    metrics = [("SAH", 3)] + ([("EPO", 4)] if any(p[4] is not None for p in pts) else [])
-    fig, axes = plt.subplots(1, len(metrics), figsize=(7 * len(metrics), 5.2), squeeze=False)
-    scenes = sorted({p[0] for p in pts})
-    for ax, (mname, k) in zip(axes[0], metrics):
-        lines = []
-        for scene in scenes:
-            sp = [p for p in pts if p[0] == scene and p[k] is not None]
-            if len(sp) < 2:
-                continue
-            xs, ys = [p[k] for p in sp], [p[5] for p in sp]
-            ax.scatter(xs, ys, label=scene, s=30)
-            r2, tau = r_squared(xs, ys), kendall_tau(xs, ys)
-            summary["per_scene"].setdefault(scene, {})[mname] = {"r2": r2, "kendall_tau": tau, "n": len(sp),
-                                                                  "ray_set": sp[0][1]}
-            lines.append(f"{scene}: R²={r2:.2f} τ={tau:.2f}")
-        ax.set(xlabel=f"{mname} cost", ylabel=f"measured traversal time per ray (ns, 1 thread)",
-               title=f"{mname} vs measured time")
-        ax.grid(True, alpha=0.3)
-        ax.text(0.02, 0.98, "\n".join(lines), transform=ax.transAxes, va="top", fontsize=8,
-                bbox=dict(facecolor="white", alpha=0.8, edgecolor="gray"))
-        if lines:
-            ax.legend(fontsize=7, loc="lower right")
-    fig.suptitle(f"Quality metrics against measurement\n{machine}", fontsize=10)
-    save(fig, out, "metric_vs_measurement", written)
-    with open(os.path.join(out, "metric_summary.json"), "w") as f:
-        json.dump(summary, f, indent=2)
-    written.append(os.path.join(out, "metric_summary.json"))
-    return None
+        pts.append((r["scene"]["name"], r["pipeline"], r["sah"]["cost"], (r.get("epo") or {}).get("cost"), 1e3 / m))
+    return pts
 
 
-def chart_lod(results, out, machine, written):
-    lods = [r for r in results if not r.get("error") and (r.get("scene") or {}).get("lod")]
+def draw_metric(ax, pts, mname, k, set_name, summary):
+    lines = []
+    for scene in sorted({p[0] for p in pts}):
+        sp = [p for p in pts if p[0] == scene and p[k] is not None]
+        if len(sp) < 2:
+            continue
+        xs, ys = [p[k] for p in sp], [p[4] for p in sp]
+        ax.scatter(xs, ys, label=scene, s=30)
+        r2, tau = r_squared(xs, ys), kendall_tau(xs, ys)
+        summary.setdefault(scene, {})[mname] = {"r2": r2, "kendall_tau": tau, "n": len(sp), "ray_set": set_name}
+        lines.append(f"{scene}: R²={r2:.2f} τ={tau:.2f}")
+    ax.set(xlabel=f"{mname} cost", ylabel=f"measured time per {set_name} ray (ns, 1 thread)",
+           title=f"{mname} vs measured {set_name} ray time")
+    ax.grid(True, alpha=0.3)
+    ax.text(0.02, 0.98, "\n".join(lines), transform=ax.transAxes, va="top", fontsize=8,
+            bbox=dict(facecolor="white", alpha=0.8, edgecolor="gray"))
+    if lines:
+        ax.legend(fontsize=7, loc="lower right")
+
+
+def chart_metrics(results, o):
+    by_set = {s: metric_points(results, s) for s in ray_sets([r for r in results if not r.get("error")])}
+    by_set = {s: p for s, p in by_set.items() if len(p) >= 3}
+    if not by_set:
+        o.skip("metric_vs_measurement: needs at least 3 results that traced one ray set")
+        return
+    has_epo = any(p[3] is not None for pts in by_set.values() for p in pts)
+    metrics = [("SAH", 2)] + ([("EPO", 3)] if has_epo else [])
+    fig, axes = plt.subplots(len(by_set), len(metrics), figsize=(7 * len(metrics), 5.2 * len(by_set)),
+                             squeeze=False, dpi=DPI)
+    per_set = {}
+    for row, (set_name, pts) in zip(axes, by_set.items()):
+        for ax, (mname, k) in zip(row, metrics):
+            draw_metric(ax, pts, mname, k, set_name, per_set.setdefault(set_name, {}))
+    finish_layout(fig, f"Quality metrics against measurement, per ray set ({', '.join(by_set)})\n{o.machine}")
+    o.save(fig, "metric_vs_measurement")
+    # per_scene: the first ray set, as before; per_ray_set: every one.
+    o.side_file("metric_summary.json", {"schema": "bvhlab.metric_summary/1", "per_scene": next(iter(per_set.values())),
+                                        "per_ray_set": per_set})
+
+
+# ---------------------------------------------------------------- level of detail
+
+def trace_ns(r, set_name):
+    m = mrays(r, set_name)
+    return 1e3 / m if m else None
+
+
+def draw_lod_panel(ax, by_p, fx, fy, xlabel, ylabel):
+    xs, ys = [], []
+    for p, prs in sorted(by_p.items()):
+        pts = sorted((r["scene"]["lod"]["ratio"], fx(r), fy(r)) for r in prs)
+        pts = [q for q in pts if q[1] is not None]
+        if not pts:
+            continue
+        ax.plot([q[1] for q in pts], [q[2] for q in pts], marker="s" if is_embree(prs[0]) else "o",
+                ms=4, lw=1, label=p)
+        for ratio, x, y in pts:
+            ax.annotate(f"{ratio:g}", (x, y), textcoords="offset points", xytext=(3, 3), fontsize=6)
+        xs += [q[1] for q in pts]
+        ys += [q[2] for q in pts]
+    auto_log(ax, "x", xs)
+    # Errors are >= 0: symlog from 0 up (linear below 1e-4), so no negative tick appears.
+    ax.set_yscale("symlog", linthresh=1e-4)
+    ax.set_ylim(0, 2 * max(ys + [1e-4]))
+    ax.set(xlabel=xlabel, ylabel=ylabel)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7)
+
+
+def chart_lod(results, o):
+    lods = [r for r in results if measured(r) and (r.get("scene") or {}).get("lod")]
     if not lods:
-        return "lod_tradeoff: no @lod results"
-    by_full = {}
-    for r in lods:
-        by_full.setdefault(r["scene"]["lod"]["full"], []).append(r)
-    for full, rs in sorted(by_full.items()):
-        set_name, _ = first_rays(rs[0])
+        o.skip("lod_tradeoff: no @lod results")
+        return
+    for full, rs in sorted(group_by(lods, lambda r: r["scene"]["lod"]["full"]).items()):
         cols = [(TIME_LABEL, cost_ms)]
-        if set_name:
-            cols.append((f"trace time per {set_name} ray (ns, 1 thread)",
-                         lambda r: 1e3 / first_rays(r)[1]["mrays_per_s"] if first_rays(r)[1] and
-                         first_rays(r)[1].get("mrays_per_s") else None))
+        cols += [(f"trace time per {s} ray (ns, 1 thread)", lambda r, s=s: trace_ns(r, s)) for s in ray_sets(rs)[:1]]
         rows = [("Hausdorff / bbox diagonal", lambda r: r["scene"]["lod"]["hausdorff"]),
                 ("primary rays that differ (hit/miss or > %g diag)" %
                  rs[0]["scene"]["lod"]["image_diff"]["tolerance_rel"],
                  lambda r: r["scene"]["lod"]["image_diff"]["fraction"])]
-        fig, axes = plt.subplots(len(rows), len(cols), figsize=(7 * len(cols), 4.6 * len(rows)), squeeze=False)
-        by_p = {}
-        for r in rs:
-            by_p.setdefault(r["pipeline"], []).append(r)
+        fig, axes = plt.subplots(len(rows), len(cols), figsize=(7 * len(cols), 4.6 * len(rows)), squeeze=False,
+                                 dpi=DPI)
+        by_p = group_by(rs, lambda r: r["pipeline"])
         for i, (ylabel, fy) in enumerate(rows):
             for k, (xlabel, fx) in enumerate(cols):
-                ax = axes[i][k]
-                for p, prs in sorted(by_p.items()):
-                    pts = sorted((r["scene"]["lod"]["ratio"], fx(r), fy(r)) for r in prs)
-                    pts = [q for q in pts if q[1] is not None]
-                    if not pts:
-                        continue
-                    ax.plot([q[1] for q in pts], [q[2] for q in pts], marker="s" if is_embree(p) else "o",
-                            ms=4, lw=1, label=p)
-                    for ratio, x, y in pts:
-                        ax.annotate(f"{ratio:g}", (x, y), textcoords="offset points", xytext=(3, 3), fontsize=6)
-                ax.set_xscale("log")
-                ax.set_yscale("symlog", linthresh=1e-4)
-                ax.set(xlabel=xlabel, ylabel=ylabel)
-                ax.grid(True, which="both", alpha=0.3)
-                ax.legend(fontsize=7)
+                draw_lod_panel(axes[i][k], by_p, fx, fy, xlabel, ylabel)
         tri = max(r["scene"]["lod"]["triangles_full"] for r in rs)
-        fig.suptitle(f"Level of detail: error vs cost, {full} ({tri:,} triangles at R=1; labels: R)\n{machine}",
-                     fontsize=10)
-        save(fig, out, f"lod_tradeoff_{safe(full)}", written)
-    return None
+        finish_layout(fig, f"Level of detail: error vs cost, {full} ({tri:,} triangles at R=1; labels: R)\n{o.machine}")
+        o.save(fig, f"lod_tradeoff_{safe(full)}")
 
 
-def chart_advice(data, out, machine, written):
+# ---------------------------------------------------------------- advice
+
+def chart_advice(data, o):
     ranking = data.get("ranking") or []
     if not ranking:
         fail("the advice file has an empty ranking")
@@ -350,12 +1000,13 @@ def chart_advice(data, out, machine, written):
     lo = max(1.0, min([n] + cross) / 100.0)
     hi = max([n] + cross) * 100.0
     xs = [lo * (hi / lo) ** (i / 200.0) for i in range(201)]
-    fig, ax = plt.subplots(figsize=(9, 5.6))
+    fig, ax = plt.subplots(figsize=(9, 5.6), dpi=DPI)
     for e in ranking:
         ys = [e["build_ms"] + x * e["ns_per_ray"] * 1e-6 for x in xs]
-        ax.plot(xs, ys, lw=1.4, ls="--" if is_embree(e["pipeline"]) else "-", label=e["pipeline"])
+        ax.plot(xs, ys, lw=1.4, ls="--" if e["pipeline"].startswith("embree") else "-", label=e["pipeline"])
     ax.axvline(n, color="black", lw=0.8, ls=":")
-    ax.annotate(f"N = {n:,}", (n, ax.get_ylim()[0]), textcoords="offset points", xytext=(4, 8), fontsize=8)
+    ax.annotate(f"N = {n:,}", (n, 0), xycoords=("data", "axes fraction"), textcoords="offset points",
+                xytext=(4, 8), fontsize=8)
     by_name = {e["pipeline"]: e for e in ranking}
     for c in data.get("crossovers", []):
         e = by_name.get(c["below"])
@@ -369,53 +1020,34 @@ def chart_advice(data, out, machine, written):
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=7, loc="upper left")
     scene = (data.get("scene") or {}).get("name", "scene")
+    machine = machine_of(data.get("tool"), o.machine)
     fig.suptitle(f"Which build pays off: {scene}, build on {data.get('build_threads', '?')} threads, "
                  f"tracing on {data.get('trace_threads', 1)}\n{machine}", fontsize=10)
-    save(fig, out, f"advice_{safe(scene)}", written)
+    o.save(fig, f"advice_{safe(scene)}")
 
+
+# ---------------------------------------------------------------- main
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("results")
+    ap.add_argument("inputs", nargs="+", metavar="FILE")
     ap.add_argument("--out", required=True)
     ap.add_argument("--machine", default="")
     a = ap.parse_args()
-    try:
-        with open(a.results) as f:
-            data = json.load(f)
-    except OSError as e:
-        fail(f"{a.results}: {e.strerror}")
-    except json.JSONDecodeError as e:
-        fail(f"{a.results}: not valid JSON ({e})")
-    if isinstance(data, dict) and data.get("schema") == "bvhlab.advice/1":
-        os.makedirs(a.out, exist_ok=True)
-        t = data.get("tool") or {}
-        machine = f"{t.get('cpu', a.machine)}, {t.get('compiler', '')} {t.get('flags', '')}".strip()
-        written = []
-        chart_advice(data, a.out, machine, written)
-        for w in written:
-            print(w)
-        return
-    if not isinstance(data, dict) or data.get("schema") != "bvhlab.results/1":
-        fail(f"{a.results}: not a bvhlab.results/1 or bvhlab.advice/1 file")
-    results = data.get("results", [])
-    if not results:
-        fail(f"{a.results}: holds no results")
+    results, advice = load_inputs(a.inputs)
     os.makedirs(a.out, exist_ok=True)
-    machine = a.machine or "unknown machine"
-    if results[0].get("tool"):
-        t = results[0]["tool"]
-        machine = f"{t.get('cpu', machine)}, {t.get('compiler', '')} {t.get('flags', '')}".strip()
-    written, skipped = [], []
-    chart_speed_quality(results, a.out, machine, written)
-    for f in (chart_scaling, chart_refit, chart_metrics, chart_lod):
-        why = f(results, a.out, machine, written)
-        if why:
-            skipped.append(why)
-    for w in written:
-        print(w)
-    for s in skipped:
-        print(f"skipped {s}")
+    tool = next((r["tool"] for r in results if r.get("tool")), None)
+    o = Output(a.out, machine_of(tool, a.machine or "unknown machine"))
+    for data in advice:
+        chart_advice(data, o)
+    untimed = sorted({r["pipeline"] for r in results if not r.get("error") and not measured(r)})
+    if untimed:
+        o.skip(f"build-time charts of {listed(untimed)}: no timed build (a tree file read by eval); "
+               "they are charted where no build time is needed (metric_vs_measurement)")
+    if results:
+        for chart in (chart_speed_quality, chart_sweeps, chart_scaling, chart_refit, chart_metrics, chart_lod):
+            chart(results, o)
+    o.finish()
 
 
 if __name__ == "__main__":

@@ -307,3 +307,195 @@ TEST_CASE("scenes and animation together: plain pipelines on both, refit on the 
   CHECK(o.err.find("holds the results of experiment 'both'") != std::string::npos);
   CHECK(run_cmd({"run", other, "--dry-run"}).out.find("1 configurations") != std::string::npos);
 }
+
+// The charts as a reader sees them, through charts.json (what each chart's panels show).
+namespace {
+
+const Json* chart_named(const Json& charts, const std::string& name) {
+  for (const Json& c : charts["charts"])
+    if (c["name"] == name) return &c;
+  return nullptr;
+}
+
+bool has(const Json& list, const std::string& s) {
+  for (const Json& x : list)
+    if (x.get<std::string>().find(s) != std::string::npos) return true;
+  return false;
+}
+
+// Every point label inside its panel and clear of the others.
+void check_point_labels(const Json& panel) {
+  const Json& ax = panel["bbox"];
+  const Json& labels = panel["point_labels"];
+  for (size_t i = 0; i < labels.size(); ++i) {
+    const Json& a = labels[i]["bbox"];
+    INFO(labels[i]["text"]);
+    CHECK(a[0].get<double>() >= ax[0].get<double>() - 0.5);
+    CHECK(a[1].get<double>() >= ax[1].get<double>() - 0.5);
+    CHECK(a[2].get<double>() <= ax[2].get<double>() + 0.5);
+    CHECK(a[3].get<double>() <= ax[3].get<double>() + 0.5);
+    for (size_t j = i + 1; j < labels.size(); ++j) {
+      const Json& b = labels[j]["bbox"];
+      const double w = std::min(a[2].get<double>(), b[2].get<double>()) - std::max(a[0].get<double>(), b[0].get<double>());
+      const double h = std::min(a[3].get<double>(), b[3].get<double>()) - std::max(a[1].get<double>(), b[1].get<double>());
+      INFO(labels[j]["text"]);
+      CHECK_FALSE((w > 0.5 && h > 0.5));
+    }
+  }
+}
+
+}  // namespace
+
+TEST_CASE("plot: single results; sweeps; error bars; clear labels; scaling; refit; lod; ray sets", "[experiments]") {
+  if (!fs::exists("/usr/bin/python3") || run_cmd({"-c", "import matplotlib"}, "/usr/bin/python3").code != 0) {
+    WARN("matplotlib is absent for /usr/bin/python3: plot not tested (scripts/setup.sh installs it)");
+    return;
+  }
+  const std::string d = scratch_dir("exp_plot");
+  auto plot = [&](std::vector<std::string> args, const std::string& out) {
+    args.insert(args.begin(), "plot");
+    args.insert(args.end(), {"--out", d + "/" + out});
+    return run_cmd(args);
+  };
+  auto charts = [&](const std::string& out) { return load(d + "/" + out + "/charts.json"); };
+
+  SECTION("build --json results, one or several files; Embree's builders told by their rtcBuildBVH call; bad input") {
+    const std::string a = d + "/a.json", b = d + "/b.json";
+    REQUIRE(run_cmd({"build", "proc:random:n=3000", "--builder", "binned_sah", "--runs", "3", "--json", a, "--quiet"}).code == 0);
+    REQUIRE(run_cmd({"build", "proc:random:n=3000", "--builder", "embree_medium", "--runs", "3", "--json", b, "--quiet"}).code == 0);
+    const CmdResult one = plot({a}, "one");
+    INFO(one.out << one.err);
+    REQUIRE(one.code == 0);
+    CHECK(fs::file_size(d + "/one/speed_vs_quality_proc_random_n_3000.png") > 1000);
+    const CmdResult two = plot({a, b}, "two");
+    INFO(two.out << two.err);
+    REQUIRE(two.code == 0);
+    const Json two_charts = charts("two");
+    const Json* svq = chart_named(two_charts, "speed_vs_quality_proc_random_n_3000");
+    REQUIRE(svq);
+    const Json& panel = (*svq)["panels"][0];
+    CHECK(has(panel["series"], "Embree rtcBuildBVH"));
+    CHECK(has(panel["series"], "bvhlab builders"));
+    for (const Json& e : panel["errorbars"]) CHECK(e["x"] == true);  // build time min-max
+    // An Embree result under another name is still Embree's: build.embree_call_ms says so.
+    Json renamed = load(b);
+    renamed["pipeline"] = "renamed";
+    renamed["config"]["builder"] = "renamed";
+    write_file(d, "renamed.json", renamed.dump());
+    REQUIRE(plot({a, d + "/renamed.json"}, "renamed").code == 0);
+    const Json renamed_charts = charts("renamed");
+    const Json* rn = chart_named(renamed_charts, "speed_vs_quality_proc_random_n_3000");
+    REQUIRE(rn);
+    CHECK(has((*rn)["panels"][0]["series"], "Embree rtcBuildBVH"));
+    // Bad input: one line, exit 2, naming the file.
+    write_file(d, "other.json", R"({"x": 1})");
+    write_file(d, "text.json", "not json");
+    for (const std::string& f : {d + "/nosuch.json", d + "/other.json", d + "/text.json"}) {
+      const CmdResult r = plot({a, f}, "bad");
+      INFO(f << ": " << r.err);
+      CHECK(r.code == 2);
+      CHECK(r.err.find(f) != std::string::npos);
+      CHECK(std::count(r.err.begin(), r.err.end(), '\n') == 1);
+    }
+  }
+
+  SECTION("a bins sweep: the parameter on x per scene; a panel per ray set; labels clear; no empty scaling chart") {
+    const std::string exp = write_file(d, "sweep.json", R"({"name": "sweep", "scenes": ["proc:random:n=3000"],
+        "pipelines": [{"pipeline": "binned_sah", "sweep": {"bins": [4, 8, 16, 64]}}, "median", "lbvh"],
+        "threads": [1], "rays": ["primary", "shadow"], "primary_width": 16, "runs": 3})");
+    REQUIRE(run_cmd({"run", exp, "--out", d + "/sweep", "--quiet"}).code == 0);
+    const CmdResult p = plot({d + "/sweep/results.json"}, "sweep_charts");
+    INFO(p.out << p.err);
+    REQUIRE(p.code == 0);
+    const Json c = charts("sweep_charts");
+    CHECK(fs::file_size(d + "/sweep_charts/sweep_bins_proc_random_n_3000.png") > 1000);
+    const Json* sw = chart_named(c, "sweep_bins_proc_random_n_3000");
+    REQUIRE(sw);
+    REQUIRE((*sw)["panels"].size() == 4);  // SAH, build time, primary, shadow
+    for (const Json& panel : (*sw)["panels"]) {
+      CHECK(panel["xlabel"].get<std::string>().rfind("bins", 0) == 0);
+      CHECK(panel["xscale"] == "log");  // 64 / 4 > 8
+      CHECK(panel["xticks"] == Json::array({4, 8, 16, 64}));
+    }
+    CHECK((*sw)["panels"][0]["title"] == "SAH cost");
+    CHECK((*sw)["panels"][1]["errorbars"][0]["y"] == true);
+    CHECK((*sw)["panels"][2]["title"].get<std::string>().find("primary") != std::string::npos);
+    CHECK((*sw)["panels"][3]["title"].get<std::string>().find("shadow") != std::string::npos);
+
+    const Json* svq = chart_named(c, "speed_vs_quality_proc_random_n_3000");
+    REQUIRE(svq);
+    REQUIRE((*svq)["panels"].size() == 3);  // SAH and one per ray set
+    CHECK((*svq)["panels"][1]["ylabel"].get<std::string>().find("primary") != std::string::npos);
+    CHECK((*svq)["panels"][2]["ylabel"].get<std::string>().find("shadow") != std::string::npos);
+    for (const Json& panel : (*svq)["panels"]) {
+      CHECK(panel["point_labels"].size() == 6);
+      CHECK(panel["errorbars"][0]["x"] == true);
+      check_point_labels(panel);
+    }
+
+    const Json* mv = chart_named(c, "metric_vs_measurement");
+    REQUIRE(mv);
+    REQUIRE((*mv)["panels"].size() == 2);
+    CHECK((*mv)["panels"][0]["title"].get<std::string>().find("primary") != std::string::npos);
+    CHECK((*mv)["panels"][1]["title"].get<std::string>().find("shadow") != std::string::npos);
+    const Json ms = load(d + "/sweep_charts/metric_summary.json");
+    CHECK(ms["per_ray_set"].contains("primary"));
+    CHECK(ms["per_ray_set"].contains("shadow"));
+
+    CHECK_FALSE(fs::exists(d + "/sweep_charts/scaling.png"));  // one scene, one thread count
+    CHECK(p.out.find("skipped scaling (threads panel): no pipeline ran at 2+ thread counts") != std::string::npos);
+    CHECK(p.out.find("skipped scaling (size panels)") != std::string::npos);
+  }
+
+  SECTION("scaling: one mesh at several sizes is a series, another mesh is not; threads only with 2+ counts") {
+    const std::string exp = write_file(d, "scaling.json", R"({"name": "scaling",
+        "scenes": ["proc:random:n=1000", "proc:random:n=4000", "proc:sphere:n=2"],
+        "pipelines": ["median"], "threads": [1, 2], "runs": 1})");
+    REQUIRE(run_cmd({"run", exp, "--out", d + "/scaling", "--quiet"}).code == 0);
+    const CmdResult p = plot({d + "/scaling/results.json"}, "scaling_charts");
+    INFO(p.out << p.err);
+    REQUIRE(p.code == 0);
+    const Json c = charts("scaling_charts");
+    const Json* sc = chart_named(c, "scaling");
+    REQUIRE(sc);
+    REQUIRE((*sc)["panels"].size() == 3);
+    CHECK((*sc)["panels"][0]["series"] == Json::array({"median, 2 threads"}));  // proc:random at n=1000, 4000
+    CHECK((*sc)["panels"][2]["xlabel"] == "threads");
+    CHECK((*sc)["panels"][2]["xticks"] == Json::array({1, 2}));
+  }
+
+  SECTION("refit: against the same pipeline without its refit stage, or skipped and said why") {
+    const std::string exp = write_file(d, "refit.json", R"({"name": "refit",
+        "animation": {"scene": "proc:sphere:n=2", "frames": 2},
+        "pipelines": ["binned_sah", "binned_sah+treelet+refit", "median", "median+refit"], "threads": [1], "runs": 1})");
+    REQUIRE(run_cmd({"run", exp, "--out", d + "/refit", "--quiet"}).code == 0);
+    const CmdResult p = plot({d + "/refit/results.json"}, "refit_charts");
+    INFO(p.out << p.err);
+    REQUIRE(p.code == 0);
+    const Json c = charts("refit_charts");
+    const Json* rf = chart_named(c, "refit");
+    REQUIRE(rf);
+    CHECK((*rf)["panels"][0]["series"] == Json::array({"median+refit vs median rebuilt per frame"}));
+    CHECK(p.out.find("skipped refit series binned_sah+treelet+refit: the results hold no rebuild of binned_sah+treelet") !=
+          std::string::npos);
+  }
+
+  SECTION("lod_tradeoff: no negative tick on an error axis") {
+    const std::string exp = write_file(d, "lod.json", R"({"name": "lod",
+        "scenes": ["proc:sphere:n=3@lod=1", "proc:sphere:n=3@lod=0.5", "proc:sphere:n=3@lod=0.2"],
+        "pipelines": ["lbvh", "median"], "threads": [1], "rays": ["primary"], "primary_width": 16, "runs": 1})");
+    REQUIRE(run_cmd({"run", exp, "--out", d + "/lod", "--quiet"}).code == 0);
+    const CmdResult p = plot({d + "/lod/results.json"}, "lod_charts");
+    INFO(p.out << p.err);
+    REQUIRE(p.code == 0);
+    const Json c = charts("lod_charts");
+    const Json* lod = chart_named(c, "lod_tradeoff_proc_sphere_n_3");
+    REQUIRE(lod);
+    REQUIRE((*lod)["panels"].size() == 4);
+    for (const Json& panel : (*lod)["panels"]) {
+      INFO(panel["ylabel"]);
+      CHECK(panel["ylim"][0].get<double>() >= 0.0);
+      for (const Json& t : panel["yticks"]) CHECK(t.get<double>() >= 0.0);
+    }
+  }
+}
