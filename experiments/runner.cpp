@@ -1,7 +1,5 @@
 #include "experiments/runner.hpp"
 
-#include <spawn.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -20,8 +18,6 @@
 #include "datasets/scenes.hpp"
 #include "experiments/commands.hpp"
 #include "experiments/summary.hpp"
-
-extern char** environ;
 
 namespace bvhlab {
 namespace fs = std::filesystem;
@@ -236,27 +232,6 @@ int cmd_merge(const std::vector<std::string>& dirs, const std::string& out_dir) 
               << "' are in none of the directories (shards given: " << list << "); results.json says complete: false\n";
   }
   return 0;
-}
-
-int cmd_plot(const std::string& results_path, const std::string& out_dir) {
-  if (!fs::exists(results_path)) throw InputError(results_path + ": no such file");
-  std::string script = BVHLAB_SOURCE_DIR "/experiments/plot.py";
-  if (const char* s = std::getenv("BVHLAB_PLOT_SCRIPT")) script = s;
-  if (!fs::exists(script)) throw InputError(script + ": plot script not found (set BVHLAB_PLOT_SCRIPT)");
-  std::string python = "/usr/bin/python3";
-  if (const char* p = std::getenv("BVHLAB_PYTHON")) python = p;
-  std::vector<std::string> args = {python, script, results_path, "--out", out_dir, "--machine", cpu_name()};
-  std::vector<char*> argv;
-  for (auto& a : args) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  pid_t pid;
-  if (posix_spawn(&pid, python.c_str(), nullptr, nullptr, argv.data(), environ) != 0)
-    throw InputError(python + ": cannot start (is python3-matplotlib installed? run scripts/setup.sh)");
-  int status = 0;
-  waitpid(pid, &status, 0);
-  if (!WIFEXITED(status)) throw RunFailed("plot script was killed");
-  const int rc = WEXITSTATUS(status);
-  return rc;  // the script prints its own one-line error and exits 2 on bad input
 }
 
 }  // namespace bvhlab

@@ -48,7 +48,6 @@ struct RunnerOptions {
 
 int cmd_run(const std::string& experiment_path, const RunnerOptions& o);
 int cmd_merge(const std::vector<std::string>& dirs, const std::string& out_dir);
-int cmd_plot(const std::string& results_path, const std::string& out_dir);
 
 // The `I/N` of --shard; throws InputError.
 void parse_shard(const std::string& text, unsigned& shard, unsigned& shards);
