@@ -154,6 +154,13 @@ struct Registrar {
 #define BVHLAB_CONCAT(a, b) BVHLAB_CONCAT_INNER(a, b)
 #define BVHLAB_REGISTER(...) static ::bvhlab::Registrar BVHLAB_CONCAT(bvhlab_registrar_, __LINE__){__VA_ARGS__}
 
+// The stages of a pipeline's text, split at '+', each trimmed: "lbvh + treelet:size=5"
+// gives "lbvh" and "treelet:size=5". The one splitter of pipeline text (Pipeline::parse,
+// experiment sweeps).
+std::vector<std::string> split_pipeline_stages(const std::string& text);
+// One stage's name and its `k=v,...` text ("" when it has none).
+std::pair<std::string, std::string> split_stage(const std::string& stage);
+
 // A parsed PIPELINE: `builder[:k=v,...][+pass[:k=v,...]]...`.
 class Pipeline {
  public:

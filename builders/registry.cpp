@@ -118,31 +118,39 @@ const RegistryEntry* baseline_entry() {
   return nullptr;
 }
 
+std::vector<std::string> split_pipeline_stages(const std::string& text) {
+  std::vector<std::string> parts;
+  std::string cur;
+  for (char c : text) {
+    if (c == '+') {
+      parts.push_back(trim(cur));
+      cur.clear();
+    } else {
+      cur += c;
+    }
+  }
+  parts.push_back(trim(cur));
+  return parts;
+}
+
+std::pair<std::string, std::string> split_stage(const std::string& stage) {
+  const auto colon = stage.find(':');
+  if (colon == std::string::npos) return {trim(stage), ""};
+  return {trim(stage.substr(0, colon)), stage.substr(colon + 1)};
+}
+
 Pipeline Pipeline::parse(const std::string& text) {
   Pipeline p;
   p.text_ = text;
-  std::vector<std::string> parts;
-  {
-    std::string cur;
-    for (char c : text) {
-      if (c == '+') {
-        parts.push_back(cur);
-        cur.clear();
-      } else {
-        cur += c;
-      }
-    }
-    parts.push_back(cur);
-  }
+  const std::vector<std::string> parts = split_pipeline_stages(text);
   p.config_ = nlohmann::ordered_json::object();
   nlohmann::ordered_json passes = nlohmann::ordered_json::array();
   for (size_t i = 0; i < parts.size(); ++i) {
-    const std::string part = trim(parts[i]);
-    const auto colon = part.find(':');
-    const std::string name = trim(part.substr(0, colon));
+    const auto [name, params] = split_stage(parts[i]);
     const RegistryEntry& e = stage_entry(text, name, i == 0);
-    ParamReader r(name, colon == std::string::npos ? std::map<std::string, std::string>{}
-                                                   : split_key_values(part.substr(colon + 1), name));
+    ParamReader r(name, params.empty() && parts[i].find(':') == std::string::npos
+                            ? std::map<std::string, std::string>{}
+                            : split_key_values(params, name));
     ConfiguredStage st = e.configure(r);
     nlohmann::ordered_json resolved = nlohmann::ordered_json::object();
     resolved[i == 0 ? "builder" : "pass"] = name;

@@ -11,6 +11,7 @@
 #include <sstream>
 
 #include "core/error.hpp"
+#include "core/params.hpp"
 #include "datasets/detail.hpp"
 
 namespace bvhlab::detail {
@@ -292,12 +293,6 @@ const std::vector<Generator>& generators() {
   return gens;
 }
 
-std::string format_number(double v) {
-  std::ostringstream os;
-  os << v;
-  return os.str();
-}
-
 }  // namespace
 
 namespace {
@@ -315,48 +310,17 @@ std::pair<const Generator*, Values> parse_procedural(const std::string& spec) {
     for (const Generator& g : generators()) valid += (valid.empty() ? "" : ", ") + g.name;
     throw InputError(arg + ": unknown procedural scene '" + name + "' (valid: " + valid + ")");
   }
+  // The one parameter parser of pipelines (core/params.hpp), with these descriptions.
+  ParamReader r("proc:" + name,
+                colon == std::string::npos ? std::map<std::string, std::string>{}
+                                           : split_key_values(spec.substr(colon + 1), "proc:" + name));
+  std::vector<ParamInfo> infos;
+  for (const Param& p : gen->params)
+    infos.push_back({p.key, p.integer ? ParamType::Integer : ParamType::Number, p.lo, p.hi, "", {},
+                     format_number(p.def), p.doc});
   Values values;
-  for (const Param& p : gen->params) values[p.key] = p.def;
-  if (colon != std::string::npos) {
-    std::string rest = spec.substr(colon + 1);
-    size_t pos = 0;
-    while (pos <= rest.size()) {
-      size_t comma = rest.find(',', pos);
-      if (comma == std::string::npos) comma = rest.size();
-      const std::string kv = rest.substr(pos, comma - pos);
-      pos = comma + 1;
-      const size_t eq = kv.find('=');
-      const std::string key = kv.substr(0, eq);
-      const Param* param = nullptr;
-      for (const Param& p : gen->params)
-        if (p.key == key) param = &p;
-      if (!param) {
-        std::string valid;
-        for (const Param& p : gen->params) valid += (valid.empty() ? "" : ", ") + p.key;
-        throw InputError(arg + ": unknown key '" + key + "' for proc:" + name +
-                         (valid.empty() ? " (it takes no parameters)" : " (valid: " + valid + ")"));
-      }
-      const std::string range = "(" + std::string(param->integer ? "an integer " : "a number ") + "in " +
-                                format_number(param->lo) + ".." + format_number(param->hi) + ")";
-      if (eq == std::string::npos) throw InputError(arg + ": key '" + key + "' needs a value " + range);
-      const std::string text = kv.substr(eq + 1);
-      double v = 0;
-      bool ok;
-      if (param->integer) {
-        uint64_t u = 0;
-        auto [p, ec] = std::from_chars(text.data(), text.data() + text.size(), u);
-        ok = ec == std::errc() && p == text.data() + text.size() && !text.empty();
-        v = double(u);
-      } else {
-        auto [p, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
-        ok = ec == std::errc() && p == text.data() + text.size() && !text.empty() && std::isfinite(v);
-      }
-      if (!ok || v < param->lo || v > param->hi)
-        throw InputError(arg + ": " + key + "=" + text + " is out of range " + range);
-      values[key] = v;
-      if (pos > rest.size()) break;
-    }
-  }
+  for (const ParamInfo& info : infos) values[info.name] = r.number(info);
+  r.finish(infos);
   return {gen, values};
 }
 

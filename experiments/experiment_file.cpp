@@ -19,18 +19,10 @@ namespace bvhlab {
 namespace fs = std::filesystem;
 namespace {
 
-std::vector<std::string> split_stages(const std::string& pipeline) {
-  std::vector<std::string> stages;
-  std::stringstream ss(pipeline);
-  std::string s;
-  while (std::getline(ss, s, '+')) stages.push_back(s);
-  return stages;
-}
-
 // Writes a sweep value into a pipeline stage: "binned_sah" + bins=4 -> "binned_sah:bins=4".
 std::string with_param(const std::string& pipeline, const std::string& key, const std::string& value,
                        const std::string& where) {
-  std::vector<std::string> stages = split_stages(pipeline);
+  std::vector<std::string> stages = split_pipeline_stages(pipeline);
   std::string k = key;
   size_t target = 0;
   if (const auto dot = key.find('.'); dot != std::string::npos) {
@@ -38,7 +30,7 @@ std::string with_param(const std::string& pipeline, const std::string& key, cons
     k = key.substr(dot + 1);
     target = stages.size();
     for (size_t i = 0; i < stages.size(); ++i)
-      if (stages[i].substr(0, stages[i].find(':')) == stage_name) {
+      if (split_stage(stages[i]).first == stage_name) {
         target = i;
         break;
       }
@@ -47,16 +39,11 @@ std::string with_param(const std::string& pipeline, const std::string& key, cons
                        "' does not have");
   }
   std::string& st = stages[target];
+  const auto [name, params] = split_stage(st);
   // A key both fixed in the pipeline and swept is ambiguous: refuse it.
-  const auto colon = st.find(':');
-  if (colon != std::string::npos) {
-    std::stringstream ps(st.substr(colon + 1));
-    std::string item;
-    while (std::getline(ps, item, ','))
-      if (item.substr(0, item.find('=')) == k)
-        throw InputError(where + ": sweep key '" + key + "' is also fixed in pipeline '" + pipeline + "'");
-  }
-  st += (colon == std::string::npos ? ":" : ",") + k + "=" + value;
+  if (!params.empty() && split_key_values(params, name).count(k))
+    throw InputError(where + ": sweep key '" + key + "' is also fixed in pipeline '" + pipeline + "'");
+  st += (st.find(':') == std::string::npos ? ":" : ",") + k + "=" + value;
   std::string out;
   for (size_t i = 0; i < stages.size(); ++i) out += (i ? "+" : "") + stages[i];
   return out;

@@ -18,27 +18,33 @@ bool one_error_line(const CmdResult& r) {
   return r.err.rfind("bvhlab: error: ", 0) == 0 && std::count(r.err.begin(), r.err.end(), '\n') == 1;
 }
 
-}  // namespace
+struct UsageCase {
+  std::vector<std::string> args;
+  const char* says;
+};
 
-TEST_CASE("cli: usage errors are one line with the prefix, exit 2", "[cli]") {
-  struct Case {
-    std::vector<std::string> args;
-    const char* says;
-  } cases[] = {
-      {{"bulid", "proc:single"}, "unknown command 'bulid' (did you mean 'build'?)"},
-      {{"frobnicate"}, "unknown command 'frobnicate'"},
-      {{"build"}, "SCENE is required (bvhlab build --help)"},
-      {{"build", "proc:single", "--builder", "median", "--threads", "2000"}, "--threads"},
-      {{"build", "proc:single", "--builder", "median", "--bogus"}, "--bogus"},
-      {{"eval", "proc:single", "--tree", "x.bvh", "--ct", "-1"}, "--ct"},
-  };
-  for (const Case& c : cases) {
+// Each case: exit 2, one line with the prefix, saying what it should.
+void expect_usage_errors(const std::vector<UsageCase>& cases) {
+  for (const UsageCase& c : cases) {
     const CmdResult r = run_cmd(c.args);
     INFO(r.err);
     CHECK(r.code == 2);
     CHECK(one_error_line(r));
     CHECK(r.err.find(c.says) != std::string::npos);
   }
+}
+
+}  // namespace
+
+TEST_CASE("cli: usage errors are one line with the prefix, exit 2", "[cli]") {
+  expect_usage_errors({
+      {{"bulid", "proc:single"}, "unknown command 'bulid' (did you mean 'build'?)"},
+      {{"frobnicate"}, "unknown command 'frobnicate'"},
+      {{"build"}, "SCENE is required (bvhlab build --help)"},
+      {{"build", "proc:single", "--builder", "median", "--threads", "2000"}, "--threads"},
+      {{"build", "proc:single", "--builder", "median", "--bogus"}, "--bogus"},
+      {{"eval", "proc:single", "--tree", "x.bvh", "--ct", "-1"}, "--ct"},
+  });
   const CmdResult v = run_cmd({"--version"});
   CHECK(v.code == 0);
   CHECK(v.out.rfind("bvhlab ", 0) == 0);
@@ -46,10 +52,7 @@ TEST_CASE("cli: usage errors are one line with the prefix, exit 2", "[cli]") {
 
 TEST_CASE("cli: output paths are checked before the work", "[cli]") {
   const std::string d = scratch_dir("cli_outputs");
-  struct Case {
-    std::vector<std::string> args;
-    const char* says;
-  } cases[] = {
+  expect_usage_errors({
       // Ten builds of a 1.4M-triangle mesh would run before today's error.
       {{"build", "cgal:refined_elephant@subdiv=2", "--builder", "sweep_sah", "--runs", "10", "--json", "/proc/x.json"},
        "--json /proc/x.json: cannot write"},
@@ -58,14 +61,7 @@ TEST_CASE("cli: output paths are checked before the work", "[cli]") {
       {{"stress", "--scene", "proc:single", "--markdown", d}, "is a directory"},
       {{"advise", "proc:single", "--rays", "10", "--json", "/proc/a.json"}, "cannot write"},
       {{"export", "proc:single", "--out", d}, "is a directory"},
-  };
-  for (const Case& c : cases) {
-    const CmdResult r = run_cmd(c.args);
-    INFO(r.err);
-    CHECK(r.code == 2);
-    CHECK(one_error_line(r));
-    CHECK(r.err.find(c.says) != std::string::npos);
-  }
+  });
   // plot --out onto a file: a usage error, not a Python traceback.
   const std::string file = d + "/a_file";
   std::ofstream(file) << "x";
