@@ -311,9 +311,8 @@ std::pair<const Generator*, Values> parse_procedural(const std::string& spec) {
     throw InputError(arg + ": unknown procedural scene '" + name + "' (valid: " + valid + ")");
   }
   // The one parameter parser of pipelines (core/params.hpp), with these descriptions.
-  ParamReader r("proc:" + name,
-                colon == std::string::npos ? std::map<std::string, std::string>{}
-                                           : split_key_values(spec.substr(colon + 1), "proc:" + name));
+  ParamReader r(arg, colon == std::string::npos ? std::map<std::string, std::string>{}
+                                                : split_key_values(spec.substr(colon + 1), arg));
   std::vector<ParamInfo> infos;
   for (const Param& p : gen->params)
     infos.push_back({p.key, p.integer ? ParamType::Integer : ParamType::Number, p.lo, p.hi, "", {},
