@@ -28,6 +28,7 @@
 #include <memory>
 
 #include "builders/lbvh.hpp"
+#include "builders/detail/sah_split.hpp"
 #include "builders/detail/huge_pages.hpp"
 #include "builders/detail/morton.hpp"
 #include "builders/detail/radix_sort.hpp"
@@ -179,9 +180,10 @@ class LbvhBuilder {
     const uint32_t count = b - a + 1;
     const double area = s.box.area();
     const double inner = double(common_.ct) * area + l.cost + r.cost;
-    const double leaf = double(common_.ci) * area * count;
-    const bool forced_leaf = count <= common_.min_leaf_size;
-    if (forced_leaf || (cfg_.collapse_sah && count <= common_.max_leaf_size && leaf <= inner)) {
+    const double leaf = detail::sah_leaf_cost(common_, area, count);
+    // The leaf-or-split rule of the top-down builders; collapse=none keeps only the
+    // leaves min_leaf_size forces.
+    if (cfg_.collapse_sah ? detail::sah_make_leaf(common_, count, true, leaf, inner) : count <= common_.min_leaf_size) {
       s.cost = leaf;
       s.nodes = 1;
     } else {

@@ -52,6 +52,7 @@
 #include <limits>
 
 #include "builders/treelet.hpp"
+#include "builders/detail/sah_split.hpp"
 #include "builders/detail/huge_pages.hpp"
 #include "core/error.hpp"
 #include "metrics/sah.hpp"
@@ -148,20 +149,19 @@ class TreeletOptimizer {
 
   // SAH of a node given its children's (collapsed) cost, choosing a leaf where the
   // SAH prefers it and the leaf bounds allow it.
+  // The leaf-or-split rule of the top-down builders (detail/sah_split.hpp).
   double node_cost(double area, uint32_t tris, double children) const {
-    const double leaf = double(common_.ci) * area * tris;
-    if (tris <= common_.min_leaf_size) return leaf;
+    const double leaf = detail::sah_leaf_cost(common_, area, tris);
     const double inner = double(common_.ct) * area + children;
-    return (tris <= common_.max_leaf_size && leaf <= inner) ? leaf : inner;
+    return detail::sah_make_leaf(common_, tris, true, leaf, inner) ? leaf : inner;
   }
 
   bool collapses(uint32_t w) const {
     if (is_leaf(w)) return false;
     const uint32_t n = tris_[w];
-    if (n <= common_.min_leaf_size) return true;
-    if (n > common_.max_leaf_size) return false;
     const double area = box_[w].area();
-    return double(common_.ci) * area * n <= double(common_.ct) * area + cost_[left_[w]] + cost_[right_[w]];
+    return detail::sah_make_leaf(common_, n, true, detail::sah_leaf_cost(common_, area, n),
+                                 double(common_.ct) * area + cost_[left_[w]] + cost_[right_[w]]);
   }
 
   void load() {
