@@ -204,7 +204,15 @@ Tree Pipeline::run(const Scene& scene, const BuildInput& input, Executor& exec, 
     StageTime st;
     BuildContext ctx{*cur, *cur_in, common_, exec, stage_times ? &st : nullptr};
     const auto t0 = std::chrono::steady_clock::now();
-    exec.run([&] { stages_[i].fn(tree, ctx); });
+    try {
+      exec.run([&] { stages_[i].fn(tree, ctx); });
+    } catch (const std::bad_alloc&) {
+      throw OutOfMemory("out of memory in stage " + stages_[i].name + " of " + text_ + " on " + cur->name + " (" +
+                        std::to_string(cur_in->size()) + " triangles)");
+    } catch (const OutOfMemory& e) {
+      throw OutOfMemory("out of memory in stage " + stages_[i].name + " of " + text_ + " on " + cur->name + " (" +
+                        std::to_string(cur_in->size()) + " triangles): " + e.what());
+    }
     st.ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     if (stage_times) stage_times->push_back(std::move(st));
   }

@@ -16,6 +16,13 @@ struct InputError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// Memory ran out: the message names what was being done and, where known, how much was
+// asked for. A std::bad_alloc says neither; where bvhlab allocates big arrays and where a
+// stage runs, it becomes this (exit 1: the input was fine, the machine too small).
+struct OutOfMemory : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
 struct InternalError : std::logic_error {
   using std::logic_error::logic_error;
 };

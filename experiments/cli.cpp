@@ -83,9 +83,11 @@ int cli_main(int argc, char** argv) {
   } catch (const RunFailed& e) {
     std::cerr << "bvhlab: run failed: " << e.what() << "\n";
     return 1;
+  } catch (const OutOfMemory& e) {
+    std::cerr << "bvhlab: error: " << e.what() << "\n";
+    return 1;
   } catch (const std::bad_alloc&) {
-    std::cerr << "bvhlab: error: out of memory (" << (argc > 1 ? argv[1] : "") << "); try a smaller scene or fewer "
-              << "threads\n";
+    std::cerr << "bvhlab: error: out of memory in bvhlab " << (argc > 1 ? argv[1] : "") << " (outside a build stage)\n";
     return 1;
   } catch (const std::exception& e) {
     std::cerr << "bvhlab: internal error: " << e.what() << "\n";

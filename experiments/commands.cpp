@@ -108,6 +108,69 @@ Json hit_json(const Hit& h) {
 
 }  // namespace
 
+namespace {
+
+Json ray_set_json(const RaySetEval& s, const EvalResult& r) {
+  Json j = {{"count", s.count},
+            {"query", s.query == Query::ClosestHit ? "closest" : "any"},
+            {"node_tests", {{"mean", s.node_tests.mean}, {"p99", s.node_tests.p99}, {"max", s.node_tests.max}}},
+            {"tri_tests", {{"mean", s.tri_tests.mean}, {"p99", s.tri_tests.p99}, {"max", s.tri_tests.max}}},
+            {"hits", s.hits},
+            {"hit_fraction", optional_json(s.hit_fraction)},
+            {"agree_with_reference", s.agree_with_reference},
+            {"ties", s.ties},
+            {"reference", s.reference_kind},
+            {"reference_refused", s.reference_refused},
+            {"disagreements", s.disagreements.size()},
+            {"time_ms", s.time_ms},
+            {"time_ms_single", timing_json(s.time_single)},
+            {"time_ms_all_threads", timing_json(s.time_all_threads)},
+            {"mrays_per_s", s.mrays_per_s},
+            {"mrays_per_s_all_threads", s.mrays_per_s_all_threads}};
+  if (ray_set_uses_camera(s.name)) j["camera"] = camera_json(r.camera);
+  if (s.name == "shadow" || s.name == "diffuse" || s.name == "ao") j["seeds_refused"] = s.seeds_refused;
+  return j;
+}
+
+// Exact verification (traversal/exact.hpp) of a few sampled rays per set: the rays
+// evaluate() traced, the sampled ones traced again through the tree. A disagreement
+// here can be a float rounding (two triangles within an ulp of each other), so it is
+// reported, not a failed run. Returns the disagreements found.
+size_t add_exact(Json& rays, Json& debug, const Scene& scene, const Tree& tree, const EvalResult& r, uint32_t sample) {
+  size_t wrong = 0;
+  for (const RaySet& s : r.sets) {
+    const ExactAgreement ea = verify_exact(scene, tree, s.rays, s.query, sample);
+    rays[s.name]["agree_with_exact"] = ea.fraction;
+    rays[s.name]["exact"] = {{"rays", ea.rays}, {"agreeing", ea.agreeing}, {"ties", ea.ties},
+                             {"starts_on_surface", ea.starts_on_surface},
+                             {"sample", "evenly strided: ray floor(i * count / rays), i = 0..rays-1"}};
+    Json list = Json::array();
+    for (const ExactDisagreement& d : ea.disagreements)
+      list.push_back({{"ray", d.ray}, {"ours", hit_json(d.ours)}, {"exact_tri", d.exact == kNoHit ? Json(nullptr) : Json(d.exact)},
+                      {"starts_on_surface", d.starts_on_surface}});
+    debug[s.name + ".exact"] = std::move(list);
+    wrong += ea.disagreements.size();
+  }
+  return wrong;
+}
+
+// docs/results-schema.md: embree_native {build_ms, quality, rays.<set>}; the first is
+// MEDIUM, further qualities follow under "other". Where measure() timed the native
+// builds already, only the rays are added.
+void add_embree_native(Json& j, const EvalResult& r) {
+  if (r.embree_native.empty()) return;
+  if (j.contains("embree_native")) {
+    j["embree_native"]["rays"] = embree_native_json(r.embree_native[0], r.threads)["rays"];
+    return;
+  }
+  j["embree_native"] = embree_native_json(r.embree_native[0], r.threads);
+  Json other = Json::array();
+  for (size_t k = 1; k < r.embree_native.size(); ++k) other.push_back(embree_native_json(r.embree_native[k], r.threads));
+  if (!other.empty()) j["embree_native"]["other"] = std::move(other);
+}
+
+}  // namespace
+
 void add_evaluation(Json& j, const Scene& scene, const Tree& tree, const EvalSpec& spec, unsigned threads, float ct,
                     float ci) {
   if (spec.epo) {
@@ -126,28 +189,10 @@ void add_evaluation(Json& j, const Scene& scene, const Tree& tree, const EvalSpe
   if (j.contains("embree_native")) eo.embree_build_runs = 0;  // measure() timed them
   const EvalResult r = evaluate(scene, tree, spec.rays, eo);
 
-  Json rays = Json::object();
-  Json debug = Json::object();
+  Json rays = Json::object(), debug = Json::object();
   size_t disagreeing = 0, disagreeing_exact = 0;
   for (const RaySetEval& s : r.rays) {
-    rays[s.name] = {{"count", s.count},
-                    {"query", s.query == Query::ClosestHit ? "closest" : "any"},
-                    {"node_tests", {{"mean", s.node_tests.mean}, {"p99", s.node_tests.p99}, {"max", s.node_tests.max}}},
-                    {"tri_tests", {{"mean", s.tri_tests.mean}, {"p99", s.tri_tests.p99}, {"max", s.tri_tests.max}}},
-                    {"hits", s.hits},
-                    {"hit_fraction", optional_json(s.hit_fraction)},
-                    {"agree_with_reference", s.agree_with_reference},
-                    {"ties", s.ties},
-                    {"reference", s.reference_kind},
-                    {"reference_refused", s.reference_refused},
-                    {"disagreements", s.disagreements.size()},
-                    {"time_ms", s.time_ms},
-                    {"time_ms_single", timing_json(s.time_single)},
-                    {"time_ms_all_threads", timing_json(s.time_all_threads)},
-                    {"mrays_per_s", s.mrays_per_s},
-                    {"mrays_per_s_all_threads", s.mrays_per_s_all_threads}};
-    if (ray_set_uses_camera(s.name)) rays[s.name]["camera"] = camera_json(r.camera);
-    if (s.name == "shadow" || s.name == "diffuse" || s.name == "ao") rays[s.name]["seeds_refused"] = s.seeds_refused;
+    rays[s.name] = ray_set_json(s, r);
     // Brute force uses our own intersection test, so any difference is a traversal bug;
     // Embree's robust mode computes t differently and can differ past the 1e-5 tolerance
     // on grazing triangles: reported, but not a failed run.
@@ -158,50 +203,18 @@ void add_evaluation(Json& j, const Scene& scene, const Tree& tree, const EvalSpe
       list.push_back({{"ray", d.ray}, {"ours", hit_json(d.ours)}, {"reference", hit_json(d.reference)}});
     debug[s.name] = std::move(list);
   }
-  // Exact verification (traversal/exact.hpp) of a few sampled rays per set: the rays
-  // evaluate() traced, the sampled ones traced again through the tree. A disagreement
-  // here can be a float rounding (two triangles within an ulp of each other), so it is
-  // reported, not a failed run.
-  if (spec.exact_rays > 0 && !r.rays.empty()) {
-    size_t wrong = 0;
-    for (const RaySet& s : r.sets) {
-      const ExactAgreement ea = verify_exact(scene, tree, s.rays, s.query, spec.exact_rays);
-      rays[s.name]["agree_with_exact"] = ea.fraction;
-      rays[s.name]["exact"] = {{"rays", ea.rays}, {"agreeing", ea.agreeing}, {"ties", ea.ties},
-                               {"starts_on_surface", ea.starts_on_surface},
-                               {"sample", "evenly strided: ray floor(i * count / rays), i = 0..rays-1"}};
-      Json list = Json::array();
-      for (const ExactDisagreement& d : ea.disagreements)
-        list.push_back({{"ray", d.ray}, {"ours", hit_json(d.ours)}, {"exact_tri", d.exact == kNoHit ? Json(nullptr) : Json(d.exact)},
-                        {"starts_on_surface", d.starts_on_surface}});
-      debug[s.name + ".exact"] = std::move(list);
-      wrong += ea.disagreements.size();
-    }
-    if (wrong)
+  const std::string listed = spec.debug_out.empty() ? " (list them with --debug-out FILE)" : " (listed in " + spec.debug_out + ")";
+  if (spec.exact_rays > 0 && !r.rays.empty())
+    if (const size_t wrong = add_exact(rays, debug, scene, tree, r, spec.exact_rays))
       std::cerr << "bvhlab: warning: " << wrong << " sampled ray(s) disagree with the exact (CGAL) closest hit on "
-                << scene.name << (spec.debug_out.empty() ? " (list them with --debug-out FILE)" : "") << "\n";
-  }
+                << scene.name << listed << "\n";
   j["rays"] = std::move(rays);
-  if (!r.embree_native.empty()) {
-    // docs/results-schema.md: embree_native {build_ms, quality, rays.<set>}; the first is MEDIUM, further
-    // qualities follow under "other". Where measure() timed the native builds already,
-    // only the rays are added.
-    if (j.contains("embree_native")) {
-      j["embree_native"]["rays"] = embree_native_json(r.embree_native[0], r.threads)["rays"];
-    } else {
-      j["embree_native"] = embree_native_json(r.embree_native[0], r.threads);
-      Json other = Json::array();
-      for (size_t k = 1; k < r.embree_native.size(); ++k) other.push_back(embree_native_json(r.embree_native[k], r.threads));
-      if (!other.empty()) j["embree_native"]["other"] = std::move(other);
-    }
-  }
+  add_embree_native(j, r);
   if (!spec.debug_out.empty()) write_json(spec.debug_out, Json{{"scene", scene.name}, {"disagreements", debug}});
   if (disagreeing_exact) j["valid_hits"] = false;
-  if (disagreeing) {
-    std::cerr << "bvhlab: warning: " << disagreeing << " ray(s) disagree with the reference on " << scene.name
-              << (spec.debug_out.empty() ? " (list them with --debug-out FILE)" : " (listed in " + spec.debug_out + ")")
+  if (disagreeing)
+    std::cerr << "bvhlab: warning: " << disagreeing << " ray(s) disagree with the reference on " << scene.name << listed
               << "\n";
-  }
 }
 
 std::vector<std::string> split_list(const std::string& s) {
@@ -229,6 +242,50 @@ Json embree_native_builds(const Scene& scene, unsigned threads, unsigned runs) {
   return j;
 }
 
+namespace {
+
+// The timings of a pipeline's runs: whole runs, each stage, and the parts a stage timed
+// itself (in the order it first reported them).
+struct BuildTimes {
+  std::vector<double> total;
+  std::vector<std::vector<double>> stages;                                        // [stage][run]
+  std::vector<std::vector<std::pair<std::string, std::vector<double>>>> parts;  // [stage][part][run]
+
+  void add(double ms, const std::vector<StageTime>& st) {
+    total.push_back(ms);
+    stages.resize(st.size());
+    parts.resize(st.size());
+    for (size_t k = 0; k < st.size(); ++k) {
+      stages[k].push_back(st[k].ms);
+      for (const auto& [name, part_ms] : st[k].parts) {
+        auto it = std::find_if(parts[k].begin(), parts[k].end(), [&](const auto& p) { return p.first == name; });
+        if (it == parts[k].end()) it = parts[k].insert(parts[k].end(), {name, {}});
+        it->second.push_back(part_ms);
+      }
+    }
+  }
+
+  // build.stages, and build.embree_call_ms where the builder timed Embree's call: what
+  // choosing Embree costs a user, who then traces Embree's nodes and never needs our
+  // conversion. Per stage, so that a pass can be judged apart from its builder.
+  void write(Json& build, const std::vector<std::string>& names) const {
+    Json out = Json::array();
+    for (size_t k = 0; k < names.size() && k < stages.size(); ++k) {
+      Json st{{"stage", names[k]}, {"time_ms", time_stats(stages[k])}};
+      if (!parts[k].empty()) {
+        st["parts"] = Json::object();
+        for (const auto& [name, ms] : parts[k]) st["parts"][name] = time_stats(ms);
+      }
+      if (k == 0 && st.contains("parts") && st["parts"].contains(kEmbreeCallPart))
+        build["embree_call_ms"] = st["parts"][kEmbreeCallPart];
+      out.push_back(std::move(st));
+    }
+    build["stages"] = out;
+  }
+};
+
+}  // namespace
+
 Measured measure(const MeasureSpec& spec, const Scene& scene, const Scene* refit_to) {
   const Pipeline pipeline = Pipeline::parse(spec.pipeline);
   const bool refit = pipeline.needs_target_scene();
@@ -240,30 +297,15 @@ Measured measure(const MeasureSpec& spec, const Scene& scene, const Scene* refit
   const BuildInput input = make_build_input(scene);
 
   Measured m;
-  std::vector<double> times;
-  std::vector<std::vector<double>> stage_times;  // [stage][run]
-  // [stage][part name][run], parts in the order the stage first reported them
-  std::vector<std::vector<std::pair<std::string, std::vector<double>>>> part_times;
+  BuildTimes times;
   const unsigned total = spec.runs > 1 ? spec.runs + 1 : 1;  // the first of several is a warm-up
   const uint64_t hash = scene_hash(final_scene);
   for (unsigned r = 0; r < total; ++r) {
     const auto t0 = std::chrono::steady_clock::now();
     std::vector<StageTime> st;
     Tree t = pipeline.run(scene, input, exec, refit_to, &st);
-    const auto t1 = std::chrono::steady_clock::now();
-    if (total == 1 || r > 0) {
-      times.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count());
-      stage_times.resize(st.size());
-      part_times.resize(st.size());
-      for (size_t k = 0; k < st.size(); ++k) {
-        stage_times[k].push_back(st[k].ms);
-        for (const auto& [name, ms] : st[k].parts) {
-          auto it = std::find_if(part_times[k].begin(), part_times[k].end(), [&](const auto& p) { return p.first == name; });
-          if (it == part_times[k].end()) it = part_times[k].insert(part_times[k].end(), {name, {}});
-          it->second.push_back(ms);
-        }
-      }
-    }
+    if (total == 1 || r > 0)
+      times.add(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count(), st);
     std::string b = encode_tree(t, final_scene.triangle_count(), hash);
     if (r == 0) {
       m.tree = std::move(t);
@@ -284,28 +326,12 @@ Measured measure(const MeasureSpec& spec, const Scene& scene, const Scene* refit
   // A refit result is on the target scene; the tree was built on another one.
   if (refit) j["refit"] = {{"built_on", scene.name}, {"built_on_hash", hash_hex(scene_hash(scene))}};
   j["config"] = pipeline.resolved_config();
-  j["build"] = {{"time_ms", time_stats(times)},
-                {"runs", times.size()},
+  j["build"] = {{"time_ms", time_stats(times.total)},
+                {"runs", times.total.size()},
                 {"threads", exec.threads()},
                 {"memory_bytes", tree_memory_bytes(m.tree)},
                 {"peak_rss_bytes", peak_rss_bytes()}};
-  // Per stage, so that a pass (treelet, refit) can be judged apart from its builder,
-  // and per part where a stage timed someone else's work apart from its own.
-  Json stages = Json::array();
-  const auto names = pipeline.stage_names();
-  for (size_t k = 0; k < names.size() && k < stage_times.size(); ++k) {
-    Json st{{"stage", names[k]}, {"time_ms", time_stats(stage_times[k])}};
-    if (!part_times[k].empty()) {
-      st["parts"] = Json::object();
-      for (const auto& [name, ms] : part_times[k]) st["parts"][name] = time_stats(ms);
-    }
-    // Embree's own call, beside the whole stage: what choosing Embree costs a user, who
-    // then traces Embree's nodes and never needs our conversion.
-    if (k == 0 && st.contains("parts") && st["parts"].contains(kEmbreeCallPart))
-      j["build"]["embree_call_ms"] = st["parts"][kEmbreeCallPart];
-    stages.push_back(std::move(st));
-  }
-  j["build"]["stages"] = stages;
+  times.write(j["build"], pipeline.stage_names());
   add_tree_metrics(j, final_scene, m.tree, pipeline.common().ct, pipeline.common().ci);
   // Embree's production BVH (rtcCommitScene, the tree Embree itself traces) built on the
   // same scene as many times, so its cost is on the same page as the builders'.

@@ -108,3 +108,19 @@ TEST_CASE("cli: export writes the scene in bvhlab's order, reloading to the same
   }
   CHECK(run_cmd({"export", "proc:single", "--out", d + "/x.stl"}).code == 2);
 }
+
+TEST_CASE("cli: running out of memory names the stage, pipeline and scene, exit 1", "[cli]") {
+#ifdef BVHLAB_SANITIZED
+  SUCCEED("ASan reserves address space of its own: an address-space limit does not model memory there");
+#else
+  // 450 MB of address space: enough to load 2M random triangles, not to build over them.
+  const CmdResult r = run_cmd({"-c", std::string("ulimit -v 450000; exec ") + BVHLAB_BINARY +
+                                         " build proc:random:n=2000000 --builder binned_sah --quiet"},
+                              "/bin/sh");
+  INFO(r.err);
+  CHECK(r.code == 1);
+  CHECK(r.err.find("bvhlab: error: out of memory in stage binned_sah of binned_sah on proc:random:n=2000000") !=
+        std::string::npos);
+  CHECK(r.err.find("internal error") == std::string::npos);
+#endif
+}

@@ -15,7 +15,10 @@
 #include <memory>
 #include <new>
 #include <type_traits>
+#include <string>
 #include <vector>
+
+#include "core/error.hpp"
 
 namespace bvhlab::detail {
 
@@ -58,7 +61,7 @@ HugeBuffer<T> huge_buffer(size_t n) {
     constexpr size_t align = std::max(alignof(T), alignof(std::max_align_t));
     p = std::aligned_alloc(align, (bytes + align - 1) / align * align);
   }
-  if (!p) throw std::bad_alloc();
+  if (!p) throw OutOfMemory("could not allocate " + std::to_string((bytes + (1 << 20) - 1) >> 20) + " MiB");
   return HugeBuffer<T>(static_cast<T*>(p));
 }
 
