@@ -9,6 +9,7 @@
 #include <iomanip>
 #include <iostream>
 #include <map>
+#include <optional>
 #include <set>
 #include <sstream>
 
@@ -92,13 +93,78 @@ void check_out_dir(const std::string& dir, const std::string& name) {
 
 }  // namespace
 
+namespace {
+
+// A finished configuration's result from an earlier run of this tool version, if its
+// run file is there and whole.
+std::optional<Json> earlier_result(const std::string& file, const RunConfig& c) {
+  if (!fs::exists(file)) return std::nullopt;
+  try {
+    Json prev = read_json_file(file);
+    if (prev.value("tool_version", "") == build_info::kVersion && prev["key"] == c.key()) return prev["result"];
+  } catch (const InputError&) {
+    // A run file cut short by a crash or a kill: measure again.
+  }
+  return std::nullopt;
+}
+
+// Measures one configuration; the scene stays loaded for the next one, and Embree's
+// native builds (which depend on the scene, threads and runs alone) are timed once per
+// run of the experiment, not once per pipeline. A failure is a result of its own.
+class ConfigMeasurer {
+ public:
+  Json measure_one(const RunConfig& c) {
+    try {
+      if (loaded_name_ != c.scene) {
+        loaded_ = load_scene(c.scene, true);
+        loaded_name_ = c.scene;
+      }
+      Scene target;
+      if (!c.refit_to.empty()) target = load_scene(c.refit_to, true);
+      MeasureSpec m;
+      m.pipeline = c.pipeline;
+      m.threads = c.threads;
+      m.runs = c.runs;
+      m.eval = EvalSpec{c.rays, c.width, c.epo, c.embree_native, ""};
+      if (c.embree_native) {
+        const Scene& on = c.refit_to.empty() ? loaded_ : target;
+        const std::string key = on.name + "|" + std::to_string(c.threads) + "|" + std::to_string(c.runs);
+        if (!native_builds_.count(key)) native_builds_[key] = embree_native_builds(on, c.threads, c.runs);
+        m.native_builds = &native_builds_[key];
+      }
+      return measure(m, loaded_, c.refit_to.empty() ? nullptr : &target).result;
+    } catch (const std::exception& err) {
+      // One configuration failing (a scene that won't load, a builder that refuses)
+      // must not lose the others.
+      return Json{{"schema", kResultSchema}, {"scene", {{"name", c.scene}}}, {"pipeline", c.pipeline},
+                  {"valid", false}, {"error", err.what()}};
+    }
+  }
+
+ private:
+  std::string loaded_name_;
+  Scene loaded_;
+  std::map<std::string, Json> native_builds_;  // scene|threads|runs -> embree_native block
+};
+
+void print_progress(size_t i, size_t n, const RunConfig& c, double elapsed, size_t measured, double measured_s) {
+  const std::string eta = measured ? fmt_seconds(measured_s / double(measured) * double(n - i)) : "?";
+  std::cerr << "\r\033[K[" << i + 1 << "/" << n << "] " << c.scene << "  " << c.pipeline << "  threads "
+            << (c.threads ? std::to_string(c.threads) : "all") << "  elapsed " << fmt_seconds(elapsed) << "  ETA " << eta
+            << std::flush;
+}
+
+}  // namespace
+
 int cmd_run(const std::string& experiment_path, const RunnerOptions& o) {
   const Experiment e = load_experiment(experiment_path, o.scenes);
+  std::vector<const RunConfig*> mine;
+  for (const RunConfig& c : e.runs)
+    if (c.index % o.shards == o.shard - 1) mine.push_back(&c);
   if (o.dry_run) {
-    for (const RunConfig& c : e.runs)
-      if (c.index % o.shards == o.shard - 1)
-        std::cout << c.index << "  " << c.scene << "  " << c.pipeline << "  threads " << c.threads
-                  << (c.refit_to.empty() ? "" : "  refit to " + c.refit_to) << "\n";
+    for (const RunConfig* c : mine)
+      std::cout << c->index << "  " << c->scene << "  " << c->pipeline << "  threads " << c->threads
+                << (c->refit_to.empty() ? "" : "  refit to " + c->refit_to) << "\n";
     std::cout << e.runs.size() << " configurations in " << e.name << "\n";
     return 0;
   }
@@ -108,71 +174,25 @@ int cmd_run(const std::string& experiment_path, const RunnerOptions& o) {
   fs::create_directories(fs::path(o.out_dir) / "runs", ec);
   if (ec) throw InputError(o.out_dir + ": cannot create output directory (" + ec.message() + ")");
 
-  std::vector<const RunConfig*> mine;
-  for (const RunConfig& c : e.runs)
-    if (c.index % o.shards == o.shard - 1) mine.push_back(&c);
-
   const bool progress = !o.quiet && isatty_stderr();
   const auto start = std::chrono::steady_clock::now();
   size_t measured = 0, failed = 0;
   double measured_s = 0;
   Json results = Json::array();
-  std::string loaded_name;
-  Scene loaded;
-  std::map<std::string, Json> native_builds;  // scene|threads|runs -> embree_native block
+  ConfigMeasurer measurer;
   for (size_t i = 0; i < mine.size(); ++i) {
     const RunConfig& c = *mine[i];
     const std::string file = (fs::path(o.out_dir) / "runs" / (c.id() + ".json")).string();
-    if (fs::exists(file)) {
-      try {
-        Json prev = read_json_file(file);
-        if (prev.value("tool_version", "") == build_info::kVersion && prev["key"] == c.key()) {
-          results.push_back(prev["result"]);
-          continue;
-        }
-      } catch (const InputError&) {
-        // A run file cut short by a crash or a kill: measure again.
-      }
+    if (auto prev = earlier_result(file, c)) {
+      results.push_back(std::move(*prev));
+      continue;
     }
-    const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    if (progress) {
-      const size_t left = mine.size() - i;
-      const std::string eta = measured ? fmt_seconds(measured_s / measured * left) : "?";
-      std::cerr << "\r\033[K[" << i + 1 << "/" << mine.size() << "] " << c.scene << "  " << c.pipeline << "  threads "
-                << (c.threads ? std::to_string(c.threads) : "all") << "  elapsed " << fmt_seconds(elapsed) << "  ETA "
-                << eta << std::flush;
-    }
+    if (progress)
+      print_progress(i, mine.size(), c, std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(),
+                     measured, measured_s);
     const auto t0 = std::chrono::steady_clock::now();
-    Json r;
-    try {
-      if (loaded_name != c.scene) {
-        loaded = load_scene(c.scene, true);
-        loaded_name = c.scene;
-      }
-      Scene target;
-      if (!c.refit_to.empty()) target = load_scene(c.refit_to, true);
-      MeasureSpec m;
-      m.pipeline = c.pipeline;
-      m.threads = c.threads;
-      m.runs = c.runs;
-      m.eval = EvalSpec{c.rays, c.width, c.epo, c.embree_native, ""};
-      // Embree's native builds depend on the scene, threads and runs alone: timed once
-      // per run of the experiment, not once per pipeline.
-      if (c.embree_native) {
-        const Scene& target_scene = c.refit_to.empty() ? loaded : target;
-        const std::string key = target_scene.name + "|" + std::to_string(c.threads) + "|" + std::to_string(c.runs);
-        if (!native_builds.count(key)) native_builds[key] = embree_native_builds(target_scene, c.threads, c.runs);
-        m.native_builds = &native_builds[key];
-      }
-      r = measure(m, loaded, c.refit_to.empty() ? nullptr : &target).result;
-      if (!r.value("valid", false) || !r.value("valid_hits", true)) ++failed;
-    } catch (const std::exception& err) {
-      // One configuration failing (a scene that won't load, a builder that refuses)
-      // must not lose the others; the failure is a result of its own.
-      r = Json{{"schema", kResultSchema}, {"scene", {{"name", c.scene}}}, {"pipeline", c.pipeline},
-               {"valid", false}, {"error", err.what()}};
-      ++failed;
-    }
+    Json r = measurer.measure_one(c);
+    if (!r.value("valid", false) || !r.value("valid_hits", true)) ++failed;
     r["experiment"] = {{"name", e.name}, {"index", c.index}, {"id", c.id()}};
     if (!c.refit_to.empty()) r["experiment"]["refit_to"] = c.refit_to;
     write_json(file, Json{{"tool_version", build_info::kVersion}, {"key", c.key()}, {"result", r}});
@@ -190,6 +210,7 @@ int cmd_run(const std::string& experiment_path, const RunnerOptions& o) {
   if (failed) std::cerr << "bvhlab run: " << failed << " configuration(s) failed; see \"error\"/\"valid\" in the results\n";
   return failed ? 1 : 0;
 }
+
 
 int cmd_merge(const std::vector<std::string>& dirs, const std::string& out_dir) {
   std::map<size_t, Json> by_index;

@@ -49,39 +49,44 @@ struct Row {
   std::vector<std::string> sub;  // indented lines under the row
 };
 
-}  // namespace
-
-void print_summary(const Json& results, std::ostream& os, bool markdown) {
-  std::map<SceneKey, const Json*> base;
-  for (const Json& r : results)
-    if (r.value("pipeline", "") == baseline_name() && r.contains("sah") && r["build"].contains("embree_call_ms"))
-      base[key_of(r)] = &r;
-
-  std::vector<std::string> head = {"scene",   "pipeline", "thr",      "build ms [min-max]", "Embree call ms",
-                                   "t/EmbM", "SAH",      "SAH/EmbM", ""};
-  std::vector<std::string> sets;  // markdown: a column per ray set, in first-seen order
-  if (markdown) {
-    head.pop_back();
+// The rows of a results list: the baseline of each scene and thread count found first,
+// then a row per result, the ray sets under it, Embree's native builds after the first
+// row of each scene.
+class Table {
+ public:
+  Table(const Json& results, bool markdown) : markdown_(markdown) {
     for (const Json& r : results)
-      if (r.contains("rays"))
-        for (const auto& [set, _] : r["rays"].items())
-          if (std::find(sets.begin(), sets.end(), set) == sets.end()) sets.push_back(set);
-    for (const auto& set : sets) head.push_back(set + " Mrays/s");
+      if (r.value("pipeline", "") == baseline_name() && r.contains("sah") && r["build"].contains("embree_call_ms"))
+        base_[key_of(r)] = &r;
+    head_ = {"scene", "pipeline", "thr", "build ms [min-max]", "Embree call ms", "t/EmbM", "SAH", "SAH/EmbM", ""};
+    if (markdown_) {  // a column per ray set, in first-seen order
+      head_.pop_back();
+      for (const Json& r : results)
+        if (r.contains("rays"))
+          for (const auto& [set, _] : r["rays"].items())
+            if (std::find(sets_.begin(), sets_.end(), set) == sets_.end()) sets_.push_back(set);
+      for (const auto& set : sets_) head_.push_back(set + " Mrays/s");
+    }
+    for (const Json& r : results) add(r);
   }
-  std::vector<Row> rows;
-  std::map<SceneKey, bool> native_done;
-  for (size_t i = 0; i < results.size(); ++i) {
-    const Json& r = results[i];
-    Row row;
+
+  void print(std::ostream& os) const { markdown_ ? print_markdown(os) : print_text(os); }
+
+ private:
+  const Json* baseline_of(const Json& r) const {
+    auto it = base_.find(key_of(r));
+    return it == base_.end() ? nullptr : it->second;
+  }
+
+  void add(const Json& r) {
     const std::string scene = r["scene"].value("name", "?");
     if (r.contains("error")) {
-      row.cells = {scene, r.value("pipeline", "?"), "", "error: " + r["error"].get<std::string>()};
-      rows.push_back(std::move(row));
-      continue;
+      rows_.push_back({{scene, r.value("pipeline", "?"), "", "error: " + r["error"].get<std::string>()}, {}});
+      return;
     }
-    const SceneKey key = key_of(r);
-    const Json* b = base.count(key) ? base[key] : nullptr;
+    const Json* b = baseline_of(r);
     const Json& build = r["build"];
+    Row row;
     row.cells = {scene,
                  r.value("pipeline", "?"),
                  std::to_string(build.value("threads", 0u)),
@@ -91,90 +96,106 @@ void print_summary(const Json& results, std::ostream& os, bool markdown) {
                  fixed(r["sah"]["cost"].get<double>(), 2),
                  b ? fixed(r["sah"]["cost"].get<double>() / (*b)["sah"]["cost"].get<double>(), 3) : "-",
                  r.value("valid", true) ? "" : "INVALID"};
-    if (markdown) {
+    if (markdown_) {
       if (!r.value("valid", true)) row.cells[1] += " (INVALID)";
       row.cells.pop_back();
-      for (const auto& set : sets)
-        row.cells.push_back(r.contains("rays") && r["rays"].contains(set)
-                                ? fixed(r["rays"][set]["mrays_per_s"].get<double>(), 2)
-                                : "");
+      for (const auto& set : sets_)
+        row.cells.push_back(r.contains("rays") && r["rays"].contains(set) ? fixed(r["rays"][set]["mrays_per_s"].get<double>(), 2)
+                                                                         : "");
     }
     if (r.contains("rays"))
-      for (const auto& [set, s] : r["rays"].items()) {
-        std::ostringstream line;
-        line << std::left << std::setw(8) << set << " nodes/ray " << fixed(s["node_tests"]["mean"].get<double>(), 1)
-             << "  tris/ray " << fixed(s["tri_tests"]["mean"].get<double>(), 1) << "  Mrays/s "
-             << fixed(s["mrays_per_s"].get<double>(), 2) << " (1 thread), "
-             << fixed(s.value("mrays_per_s_all_threads", 0.0), 2) << " (all)";
-        if (r.contains("embree_native") && r["embree_native"].contains("rays") && r["embree_native"]["rays"].contains(set)) {
-          // null: Embree refused every ray of the set (coordinates beyond its range)
-          const Json& e = r["embree_native"]["rays"][set]["mrays_per_s"];
-          line << "  Embree native " << (e.is_null() ? "refused every ray" : fixed(e.get<double>(), 2));
-        }
-        row.sub.push_back(line.str());
-      }
-    rows.push_back(std::move(row));
-    // Embree's own scene builds, once per scene and thread count, after its first row.
-    if (r.contains("embree_native") && !native_done[key]) {
-      std::vector<const Json*> all{&r["embree_native"]};
-      if (r["embree_native"].contains("other"))
-        for (const Json& o : r["embree_native"]["other"]) all.push_back(&o);
-      for (const Json* q : all) {
-        if (!q->contains("build_time_ms")) continue;
-        native_done[key] = true;
-        const double ms = (*q)["build_time_ms"]["median"].get<double>();
-        Row nr{{scene, "Embree native (rtcCommitScene, " + (*q)["quality"].get<std::string>() + ")",
-                 std::to_string(q->value("threads", 0u)), ms3((*q)["build_time_ms"]), "",
-                 b ? fixed(ms / cost_ms(*b), 2) + "x" : "-", "-", "-", ""},
-               {}};
-        nr.cells.resize(head.size());
-        rows.push_back(std::move(nr));
-      }
+      for (const auto& [set, rs] : r["rays"].items()) row.sub.push_back(ray_line(r, set, rs));
+    rows_.push_back(std::move(row));
+    add_native_rows(r, scene, b);
+  }
+
+  static std::string ray_line(const Json& r, const std::string& set, const Json& s) {
+    std::ostringstream line;
+    line << std::left << std::setw(8) << set << " nodes/ray " << fixed(s["node_tests"]["mean"].get<double>(), 1)
+         << "  tris/ray " << fixed(s["tri_tests"]["mean"].get<double>(), 1) << "  Mrays/s "
+         << fixed(s["mrays_per_s"].get<double>(), 2) << " (1 thread), "
+         << fixed(s.value("mrays_per_s_all_threads", 0.0), 2) << " (all)";
+    if (r.contains("embree_native") && r["embree_native"].contains("rays") && r["embree_native"]["rays"].contains(set)) {
+      // null: Embree refused every ray of the set (coordinates beyond its range)
+      const Json& e = r["embree_native"]["rays"][set]["mrays_per_s"];
+      line << "  Embree native " << (e.is_null() ? "refused every ray" : fixed(e.get<double>(), 2));
+    }
+    return line.str();
+  }
+
+  // Embree's own scene builds, once per scene and thread count, after its first row.
+  void add_native_rows(const Json& r, const std::string& scene, const Json* b) {
+    if (!r.contains("embree_native") || native_done_[key_of(r)]) return;
+    std::vector<const Json*> all{&r["embree_native"]};
+    if (r["embree_native"].contains("other"))
+      for (const Json& o : r["embree_native"]["other"]) all.push_back(&o);
+    for (const Json* q : all) {
+      if (!q->contains("build_time_ms")) continue;
+      native_done_[key_of(r)] = true;
+      const double ms = (*q)["build_time_ms"]["median"].get<double>();
+      Row nr{{scene, "Embree native (rtcCommitScene, " + (*q)["quality"].get<std::string>() + ")",
+              std::to_string(q->value("threads", 0u)), ms3((*q)["build_time_ms"]), "",
+              b ? fixed(ms / cost_ms(*b), 2) + "x" : "-", "-", "-", ""},
+             {}};
+      nr.cells.resize(head_.size());
+      rows_.push_back(std::move(nr));
     }
   }
-  if (markdown) {
+
+  void print_markdown(std::ostream& os) const {
     auto line = [&](const std::vector<std::string>& cells) {
       os << "|";
       for (const auto& c : cells) os << " " << c << " |";
       os << "\n";
     };
-    line(head);
+    line(head_);
     os << "|---|---|";
-    for (size_t c = 2; c < head.size(); ++c) os << "---:|";
+    for (size_t c = 2; c < head_.size(); ++c) os << "---:|";
     os << "\n";
-    for (const Row& row : rows) {
+    for (const Row& row : rows_) {
       std::vector<std::string> cells = row.cells;
-      if (cells.size() == 4) cells.resize(head.size());  // an error row
+      if (cells.size() == 4) cells.resize(head_.size());  // an error row
       line(cells);
     }
     os << "\nt/EmbM: the builder's time over embree_medium's rtcBuildBVH call alone, same scene and threads "
           "(embree_* rows: their call alone; bvhlab's conversion to its tree format is not Embree's cost).\n";
-    return;
   }
-  std::vector<size_t> width(head.size(), 0);
-  for (size_t c = 0; c < head.size(); ++c) width[c] = head[c].size();
-  for (const Row& row : rows)
-    for (size_t c = 0; c < row.cells.size() && c < width.size(); ++c)
-      if (!(row.cells.size() == 4 && c == 3)) width[c] = std::max(width[c], row.cells[c].size());
-  auto print_cells = [&](const std::vector<std::string>& cells) {
-    for (size_t c = 0; c < cells.size(); ++c) {
-      const bool last = c + 1 == cells.size();
-      const bool left = c < 2;
-      if (left) os << std::left << std::setw(int(width[c])) << cells[c];
-      else if (!last) os << std::right << std::setw(int(width[c])) << cells[c];
-      else os << cells[c];
-      if (!last) os << "  ";
+
+  void print_text(std::ostream& os) const {
+    std::vector<size_t> width(head_.size(), 0);
+    for (size_t c = 0; c < head_.size(); ++c) width[c] = head_[c].size();
+    for (const Row& row : rows_)
+      for (size_t c = 0; c < row.cells.size() && c < width.size(); ++c)
+        if (!(row.cells.size() == 4 && c == 3)) width[c] = std::max(width[c], row.cells[c].size());
+    auto print_cells = [&](const std::vector<std::string>& cells) {
+      for (size_t c = 0; c < cells.size(); ++c) {
+        const bool last = c + 1 == cells.size();
+        if (c < 2) os << std::left << std::setw(int(width[c])) << cells[c];
+        else if (!last) os << std::right << std::setw(int(width[c])) << cells[c];
+        else os << cells[c];
+        if (!last) os << "  ";
+      }
+      os << "\n";
+    };
+    print_cells(head_);
+    for (const Row& row : rows_) {
+      print_cells(row.cells);
+      for (const std::string& s : row.sub) os << std::string(width[0] + 2, ' ') << s << "\n";
     }
-    os << "\n";
-  };
-  print_cells(head);
-  for (const Row& row : rows) {
-    print_cells(row.cells);
-    for (const std::string& s : row.sub) os << std::string(width[0] + 2, ' ') << s << "\n";
+    os << "t/EmbM: what the builder costs over embree_medium's rtcBuildBVH call alone, same scene and threads\n"
+          "(an embree_* row counts its call alone: bvhlab's conversion to its tree format is not Embree's cost).\n";
   }
-  os << "t/EmbM: what the builder costs over embree_medium's rtcBuildBVH call alone, same scene and threads\n"
-        "(an embree_* row counts its call alone: bvhlab's conversion to its tree format is not Embree's cost).\n";
-}
+
+  bool markdown_;
+  std::map<SceneKey, const Json*> base_;
+  std::vector<std::string> head_, sets_;
+  std::vector<Row> rows_;
+  std::map<SceneKey, bool> native_done_;
+};
+
+}  // namespace
+
+void print_summary(const Json& results, std::ostream& os, bool markdown) { Table(results, markdown).print(os); }
 
 int cmd_summary(const std::string& path, bool markdown) {
   const Json j = read_json_file(path);
