@@ -37,15 +37,55 @@ constexpr uint32_t kStressBruteForceMax = 60000;
 // Runs in the child: builds, checks, traces; the last line written to `fd` is the
 // outcome as JSON. Phases are written first so that a crash is attributed to the
 // phase it happened in.
+// The outcome of tracing `rays` through `tree` against the reference: ok, or
+// wrong-hits with the first ray that is wrong. Embree breaks exact ties its own way
+// (10^6 identical triangles: any of them is the closest), and its t is not ours: its
+// disagreements are judged again exactly (traversal/exact.hpp), and only those our
+// answer fails there count as wrong. Brute force uses our own triangle test, so its
+// disagreements are all real.
+Json judge_hits(const Scene& scene, const Tree& tree, const std::vector<Ray>& rays, const std::vector<Hit>& hits,
+                Executor& exec, const std::function<void(const Json&)>& say) {
+  const Agreement a = agree_with_reference(scene, rays, Query::ClosestHit, hits, exec, nullptr, kStressBruteForceMax);
+  uint64_t hit_count = 0;
+  for (const Hit& h : hits) hit_count += h.hit();
+  Json out{{"nodes", tree.nodes.size()}, {"rays", rays.size()}, {"hits", hit_count},
+           {"agree", a.fraction}, {"reference", a.reference_kind}};
+  uint64_t wrong = a.rays - a.agreeing;
+  uint64_t example = a.disagreements.empty() ? 0 : a.disagreements.front().ray;
+  if (wrong && a.reference_kind == "embree") {
+    say({{"phase", "exact"}});
+    std::vector<uint64_t> idx;
+    std::vector<Hit> ours;
+    for (const Disagreement& d : a.disagreements) {
+      idx.push_back(d.ray);
+      ours.push_back(d.ours);
+    }
+    const ExactAgreement ex = agree_with_exact(scene, &tree, rays, idx, ours, Query::ClosestHit);
+    out["exact_resolved"] = ex.agreeing;
+    wrong -= ex.agreeing;
+    if (!ex.disagreements.empty()) example = ex.disagreements.front().ray;
+  }
+  if (!wrong) {
+    out["outcome"] = "ok";
+    return out;
+  }
+  std::ostringstream m;
+  m << wrong << " of " << a.rays << " rays disagree with " << a.reference_kind
+    << (a.reference_kind == "embree" ? " and with the exact closest hit" : "");
+  const auto it = std::find_if(a.disagreements.begin(), a.disagreements.end(),
+                               [&](const Disagreement& d) { return d.ray == example; });
+  if (it != a.disagreements.end())
+    m << " (ray " << it->ray << ": ours " << (it->ours.hit() ? std::to_string(it->ours.tri) : "miss") << ", reference "
+      << (it->reference.hit() ? std::to_string(it->reference.tri) : "miss") << ")";
+  out["outcome"] = "wrong-hits";
+  out["message"] = m.str();
+  return out;
+}
+
 void run_case(int fd, const std::string& scene_arg, const std::string& pipeline_text, unsigned threads) {
   auto say = [fd](const Json& j) {
     const std::string line = j.dump() + "\n";
-    ssize_t off = 0;
-    while (off < ssize_t(line.size())) {
-      const ssize_t w = ::write(fd, line.data() + off, line.size() - off);
-      if (w <= 0) return;
-      off += w;
-    }
+    write_all(fd, line.data(), line.size());
   };
   try {
     say({{"phase", "load"}});
@@ -69,53 +109,14 @@ void run_case(int fd, const std::string& scene_arg, const std::string& pipeline_
     ro.camera = CameraKind::Legacy;  // the rays stress has always traced
     const Aabb b = scene.bounds();
     std::vector<Ray> rays;
-    if (!b.is_empty()) {
+    if (!b.is_empty())
       for (const RaySet& rs : {make_primary(b, ro), make_random(b, ro)}) rays.insert(rays.end(), rs.rays.begin(), rs.rays.end());
-    }
     const Traverser trav(tree, scene);
     std::vector<Hit> hits(rays.size());
     trav.trace(rays, Query::ClosestHit, hits);
     say({{"phase", "reference"}});
-    const Agreement a = agree_with_reference(scene, rays, Query::ClosestHit, hits, exec, nullptr, kStressBruteForceMax);
-    uint64_t hit_count = 0;
-    for (const Hit& h : hits) hit_count += h.hit();
-    Json out{{"build_ms", ms}, {"nodes", tree.nodes.size()}, {"rays", rays.size()}, {"hits", hit_count},
-             {"agree", a.fraction}, {"reference", a.reference_kind}};
-    // Embree breaks exact ties its own way (10^6 identical triangles: any of them is
-    // the closest), and its t is not ours: its disagreements are judged again exactly
-    // (traversal/exact.hpp), and only those our answer fails there count as wrong.
-    // Brute force uses our own triangle test, so its disagreements are all real.
-    uint64_t wrong = a.rays - a.agreeing;
-    uint64_t example = a.disagreements.empty() ? 0 : a.disagreements.front().ray;
-    if (wrong && a.reference_kind == "embree") {
-      say({{"phase", "exact"}});
-      std::vector<uint64_t> idx;
-      std::vector<Hit> ours;
-      for (const Disagreement& d : a.disagreements) {
-        idx.push_back(d.ray);
-        ours.push_back(d.ours);
-      }
-      const ExactAgreement ex = agree_with_exact(scene, &tree, rays, idx, ours, Query::ClosestHit);
-      out["exact_resolved"] = ex.agreeing;
-      wrong -= ex.agreeing;
-      if (!ex.disagreements.empty()) example = ex.disagreements.front().ray;
-    }
-    if (wrong) {
-      std::ostringstream m;
-      m << wrong << " of " << a.rays << " rays disagree with " << a.reference_kind
-        << (a.reference_kind == "embree" ? " and with the exact closest hit" : "");
-      const auto it = std::find_if(a.disagreements.begin(), a.disagreements.end(),
-                                   [&](const Disagreement& d) { return d.ray == example; });
-      if (it != a.disagreements.end()) {
-        const Disagreement& d = *it;
-        m << " (ray " << d.ray << ": ours " << (d.ours.hit() ? std::to_string(d.ours.tri) : "miss") << ", reference "
-          << (d.reference.hit() ? std::to_string(d.reference.tri) : "miss") << ")";
-      }
-      out["outcome"] = "wrong-hits";
-      out["message"] = m.str();
-    } else {
-      out["outcome"] = "ok";
-    }
+    Json out = judge_hits(scene, tree, rays, hits, exec, say);
+    out["build_ms"] = ms;
     say(out);
   } catch (const InputError& e) {
     say({{"outcome", "clear-error"}, {"message", e.what()}});
@@ -125,6 +126,7 @@ void run_case(int fd, const std::string& scene_arg, const std::string& pipeline_
     say({{"outcome", "internal-error"}, {"message", e.what()}});
   }
 }
+
 
 struct CaseResult {
   Json j;
