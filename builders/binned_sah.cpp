@@ -41,6 +41,7 @@
 #endif
 
 #include "builders/binned_sah.hpp"
+#include "core/parallel.hpp"
 #include "builders/detail/huge_pages.hpp"
 #include "builders/detail/sah_split.hpp"
 #include "builders/detail/top_down.hpp"
@@ -333,13 +334,13 @@ class BinnedSplitter {
     }
     const uint32_t chunks = (n + kBinChunk - 1) / kBinChunk;
     std::unique_ptr<BinSet[]> partial(new BinSet[chunks]);  // default-init: no zero fill
-    tbb::parallel_for(tbb::blocked_range<uint32_t>(0, chunks, 1), [&](const tbb::blocked_range<uint32_t>& r) {
+    par::for_range<uint32_t>(0, chunks, par::kGrainOne, [&](const par::Range<uint32_t>& r) {
       for (uint32_t c = r.begin(); c != r.end(); ++c) {
         const uint32_t b = node.begin + c * kBinChunk;
         partial[c].clear(nb);
         partial[c].add(src, b, std::min(node.end, b + kBinChunk), map);
       }
-    }, tbb::simple_partitioner());
+    });
     for (uint32_t c = 0; c < chunks; ++c) out.merge(partial[c], nb);
   }
 
@@ -398,7 +399,7 @@ class BinnedSplitter {
       const uint32_t b = node.begin + c * kBinChunk;
       return std::pair{b, std::min(node.end, b + kBinChunk)};
     };
-    tbb::parallel_for(tbb::blocked_range<uint32_t>(0, chunks, 1), [&](const tbb::blocked_range<uint32_t>& r) {
+    par::for_range<uint32_t>(0, chunks, par::kGrainOne, [&](const par::Range<uint32_t>& r) {
       for (uint32_t c = r.begin(); c != r.end(); ++c) {
         const auto [b, e] = chunk_range(c);
         ChunkSide cs{0, Box4::empty(), Box4::empty()};
@@ -413,7 +414,7 @@ class BinnedSplitter {
         }
         side[c] = cs;
       }
-    }, tbb::simple_partitioner());
+    });
     // Exclusive prefix sums: chunk c writes its left side from lpos[c], its right from rpos[c].
     std::vector<uint32_t> lpos(chunks), rpos(chunks);
     uint32_t nl = 0;
@@ -429,14 +430,14 @@ class BinnedSplitter {
       const auto [b, e] = chunk_range(c);
       nr += (e - b) - side[c].left;
     }
-    tbb::parallel_for(tbb::blocked_range<uint32_t>(0, chunks, 1), [&](const tbb::blocked_range<uint32_t>& r) {
+    par::for_range<uint32_t>(0, chunks, par::kGrainOne, [&](const par::Range<uint32_t>& r) {
       for (uint32_t c = r.begin(); c != r.end(); ++c) {
         const auto [b, e] = chunk_range(c);
         uint32_t l = lpos[c], rr = rpos[c];
         F4 cc;
         for (uint32_t i = b; i < e; ++i) dst[goes_left(src[i], cc) ? l++ : rr++] = src[i];
       }
-    }, tbb::simple_partitioner());
+    });
     lcb = lc.aabb();
     rcb = rc.aabb();
     return node.begin + nl;
@@ -552,7 +553,7 @@ void build_into(Tree& tree, const BuildInput& in, const BinnedSahConfig& cfg) {
   const uint32_t chunks = (n + kBinChunk - 1) / kBinChunk;
   std::vector<Aabb> chunk_bounds(chunks), chunk_cbounds(chunks);
   BinnedSplitter s(prims.get(), spare.get(), cfg.common, cfg.bins);
-  tbb::parallel_for(tbb::blocked_range<uint32_t>(0, chunks, 1), [&](const tbb::blocked_range<uint32_t>& r) {
+  par::for_range<uint32_t>(0, chunks, par::kGrainOne, [&](const par::Range<uint32_t>& r) {
     for (uint32_t c = r.begin(); c != r.end(); ++c) {
       const uint32_t b = c * kBinChunk, e = std::min(n, b + kBinChunk);
       for (uint32_t k = b; k < e; ++k) {
@@ -563,7 +564,7 @@ void build_into(Tree& tree, const BuildInput& in, const BinnedSahConfig& cfg) {
       }
       s.range_bounds(b, e, chunk_bounds[c], chunk_cbounds[c]);
     }
-  }, tbb::simple_partitioner());
+  });
   BinnedSplitter::Item root{0, n, {}, {}, false};
   for (uint32_t c = 0; c < chunks; ++c) {
     root.bounds.extend(chunk_bounds[c]);
@@ -572,7 +573,7 @@ void build_into(Tree& tree, const BuildInput& in, const BinnedSahConfig& cfg) {
 
   detail::build_top_down(s, root, tree.nodes);
   tree.refs.resize(n);
-  tbb::parallel_for(tbb::blocked_range<uint32_t>(0, n, kBinChunk), [&](const tbb::blocked_range<uint32_t>& r) {
+  par::for_range<uint32_t>(0, n, kBinChunk, [&](const par::Range<uint32_t>& r) {
     for (uint32_t k = r.begin(); k != r.end(); ++k) tree.refs[k] = in.ids[prims[k].id];
   });
 }

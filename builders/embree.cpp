@@ -47,6 +47,7 @@
 #include <vector>
 
 #include "builders/embree.hpp"
+#include "core/parallel.hpp"
 #include "builders/detail/huge_pages.hpp"
 #include "builders/detail/top_down.hpp"
 #include "core/error.hpp"
@@ -56,7 +57,6 @@ namespace {
 
 constexpr uint32_t kEmbreeMaxLeaf = kEmbreeMaxLeafSize;
 static_assert(kEmbreeMaxLeafSize == RTC_BUILD_MAX_PRIMITIVES_PER_LEAF);
-constexpr uint32_t kPrepareGrain = 1u << 14;
 
 // Errors arrive through a callback; keep the last one to turn it into an exception.
 std::mutex g_error_mutex;
@@ -242,7 +242,7 @@ void split_primitive(const RTCBuildPrimitive* prim, unsigned int dim, float pos,
 // bytes are those of the serial depth-first walk (convert_serial below, kept as the
 // tests' oracle) whatever the thread count. Tasks are spawned by subtree size where
 // the sizes are known, by depth in the pass that finds them.
-constexpr uint32_t kConvertGrain = 4096;  // nodes: smaller subtrees are written by one task
+constexpr uint32_t kConvertGrain = par::kSubtreeGrain;  // nodes: smaller subtrees are written by one task
 constexpr int kConvertSpawnDepth = 8;     // the sizing pass: up to 256 tasks
 
 // A single child (not seen with a branching factor of 2, but allowed by the API) takes
@@ -266,7 +266,7 @@ void size_subtree(ENode* n, int depth) {
   auto* inner = static_cast<EInner*>(n);
   BVHLAB_CHECK(inner->child_count == 2 && inner->child[0] && inner->child[1]);
   if (depth < kConvertSpawnDepth) {
-    tbb::parallel_invoke([&] { size_subtree(inner->child[0], depth + 1); },
+    par::invoke([&] { size_subtree(inner->child[0], depth + 1); },
                          [&] { size_subtree(inner->child[1], depth + 1); });
   } else {
     size_subtree(inner->child[0], depth + 1);
@@ -350,7 +350,7 @@ Aabb emit_subtree(const ConvertTarget& t, const ENode* n, uint32_t slot, uint32_
   const ENode* left = skip_single(inner->child[0]);
   const uint32_t c = desc_base;
   Aabb lb, rb;
-  tbb::parallel_invoke(
+  par::invoke(
       [&] { lb = emit_subtree(t, left, c, c + 2, ref_base); },
       [&] { rb = emit_subtree(t, inner->child[1], c + 1, c + 2 + left->nodes - 1, ref_base + left->refs); });
   const Aabb box = merge(lb, rb);
@@ -450,10 +450,11 @@ void build_into(Tree& tree, const BuildInput& in, const EmbreeConfig& cfg, Stage
   // Unfilled: the parallel loop below writes every record Embree reads (the spare
   // capacity of HIGH is Embree's to write).
   detail::HugeBuffer<RTCBuildPrimitive> prims = detail::huge_buffer<RTCBuildPrimitive>(spatial ? size_t(2) * n : n);
-  const float largest = tbb::parallel_reduce(
-      tbb::blocked_range<uint32_t>(0, n, kPrepareGrain), 0.f,
-      [&](const tbb::blocked_range<uint32_t>& r, float m) {
-        for (uint32_t k = r.begin(); k != r.end(); ++k) {
+  const float largest = par::reduce_chunks(
+      n, uint32_t(par::kGrainElements), 0.f,
+      [&](uint32_t begin, uint32_t end) {
+        float m = 0.f;
+        for (uint32_t k = begin; k != end; ++k) {
           const Aabb& b = in.bounds[k];
           prims[k] = RTCBuildPrimitive{b.min.x, b.min.y, b.min.z, 0u, b.max.x, b.max.y, b.max.z, k};
           m = std::max({m, std::fabs(b.min.x), std::fabs(b.min.y), std::fabs(b.min.z), std::fabs(b.max.x),
@@ -476,7 +477,7 @@ void build_into(Tree& tree, const BuildInput& in, const EmbreeConfig& cfg, Stage
   if (spatial) {
     BVHLAB_CHECK(in.scene != nullptr);
     user.triangles = detail::huge_buffer<UserData::Vertices>(n);
-    tbb::parallel_for(tbb::blocked_range<uint32_t>(0, n, kPrepareGrain), [&](const tbb::blocked_range<uint32_t>& r) {
+    par::for_range<uint32_t>(0, n, par::kGrainElements, [&](const par::Range<uint32_t>& r) {
       for (uint32_t k = r.begin(); k != r.end(); ++k) {
         const Triangle& t = in.scene->triangles[in.ids[k]];
         user.triangles[k] = {{{t.v0.x, t.v0.y, t.v0.z}, {t.v1.x, t.v1.y, t.v1.z}, {t.v2.x, t.v2.y, t.v2.z}}};

@@ -28,6 +28,7 @@
 #include <memory>
 
 #include "builders/lbvh.hpp"
+#include "core/parallel.hpp"
 #include "builders/detail/sah_split.hpp"
 #include "builders/detail/huge_pages.hpp"
 #include "builders/detail/morton.hpp"
@@ -40,7 +41,7 @@ namespace {
 
 // Subtrees smaller than this are built by one task: below it the split search and
 // the box merges are cheaper than spawning.
-constexpr uint32_t kParallelGrain = 4096;
+constexpr uint32_t kParallelGrain = par::kSubtreeGrain;
 
 // Scratch arrays are allocated without a fill and on huge pages (detail/huge_pages):
 // each is written in full by the parallel passes, and page faults on fresh memory
@@ -94,7 +95,7 @@ class LbvhBuilder {
     detail::reserve_huge(tree.refs, n);
     tree.nodes.resize(root.nodes);
     tree.refs.resize(n);
-    tbb::parallel_for(tbb::blocked_range<uint32_t>(0, n, 1 << 14), [&](const tbb::blocked_range<uint32_t>& r) {
+    par::for_range<uint32_t>(0, n, par::kGrainElements, [&](const par::Range<uint32_t>& r) {
       for (uint32_t k = r.begin(); k != r.end(); ++k) tree.refs[k] = in_.ids[order_[k]];
     });
     emit(tree.nodes, 0, n - 1, root.split, 0, 1);
@@ -122,12 +123,12 @@ class LbvhBuilder {
     auto gather = [&](uint32_t k) { leaf_box_[k] = PodBox::of(in_.bounds[order_[k]]); };
     if (cfg_.bits == detail::MortonBits::k30) {
       // Code and index fit one word: sort 8-byte keys only, on the code bits.
-      tbb::parallel_for(tbb::blocked_range<uint32_t>(0, n, 1 << 14), [&](const tbb::blocked_range<uint32_t>& r) {
+      par::for_range<uint32_t>(0, n, par::kGrainElements, [&](const par::Range<uint32_t>& r) {
         for (uint32_t i = r.begin(); i != r.end(); ++i) codes[i] = (grid.code(in_.centroids[i]) << 32) | i;
       });
       Buffer<uint64_t> scratch = uninitialized<uint64_t>(n);
       const uint64_t* sorted = detail::radix_sort(codes.get(), scratch.get(), n, 32, 62);
-      tbb::parallel_for(tbb::blocked_range<uint32_t>(0, n, 1 << 14), [&](const tbb::blocked_range<uint32_t>& r) {
+      par::for_range<uint32_t>(0, n, par::kGrainElements, [&](const par::Range<uint32_t>& r) {
         for (uint32_t k = r.begin(); k != r.end(); ++k) {
           const uint64_t c = sorted[k];
           order_[k] = uint32_t(c);
@@ -137,11 +138,11 @@ class LbvhBuilder {
       });
     } else {
       detail::morton_codes(in_.centroids, grid, codes.get());
-      tbb::parallel_for(tbb::blocked_range<uint32_t>(0, n, 1 << 14), [&](const tbb::blocked_range<uint32_t>& r) {
+      par::for_range<uint32_t>(0, n, par::kGrainElements, [&](const par::Range<uint32_t>& r) {
         for (uint32_t i = r.begin(); i != r.end(); ++i) order_[i] = i;
       });
       detail::radix_sort(codes.get(), order_.get(), n, 0, 63);
-      tbb::parallel_for(tbb::blocked_range<uint32_t>(0, n, 1 << 14), [&](const tbb::blocked_range<uint32_t>& r) {
+      par::for_range<uint32_t>(0, n, par::kGrainElements, [&](const par::Range<uint32_t>& r) {
         for (uint32_t k = r.begin(); k != r.end(); ++k) gather(k);
       });
     }
@@ -170,7 +171,7 @@ class LbvhBuilder {
     const uint32_t g = find_split(a, b);
     Sub l, r;
     if (b - a + 1 > kParallelGrain) {
-      tbb::parallel_invoke([&] { l = build_range(a, g); }, [&] { r = build_range(g + 1, b); });
+      par::invoke([&] { l = build_range(a, g); }, [&] { r = build_range(g + 1, b); });
     } else {
       l = build_range(a, g);
       r = build_range(g + 1, b);
@@ -215,7 +216,7 @@ class LbvhBuilder {
     const auto [lg, rg] = inner_split_[g];
     const uint32_t right_region = region + 2 + (subtree_nodes(a, g, lg) - 1);
     if (b - a + 1 > kParallelGrain) {
-      tbb::parallel_invoke([&] { emit(out, a, g, lg, region, region + 2); },
+      par::invoke([&] { emit(out, a, g, lg, region, region + 2); },
                            [&] { emit(out, g + 1, b, rg, region + 1, right_region); });
     } else {
       emit(out, a, g, lg, region, region + 2);

@@ -17,6 +17,7 @@
 #include <tbb/parallel_for.h>
 
 #include "builders/refit.hpp"
+#include "core/parallel.hpp"
 #include "core/error.hpp"
 
 namespace bvhlab {
@@ -53,7 +54,7 @@ void refit(Tree& tree, const Scene& scene) {
       if (!tree.nodes[i].is_leaf()) by_level[fill[depth[i]]++] = i;
   }
 
-  tbb::parallel_for(tbb::blocked_range<uint32_t>(0, m, 1024), [&](const tbb::blocked_range<uint32_t>& r) {
+  par::for_range<uint32_t>(0, m, par::kGrainHeavy, [&](const par::Range<uint32_t>& r) {
     for (uint32_t i = r.begin(); i != r.end(); ++i) {
       Node& n = tree.nodes[i];
       if (!n.is_leaf()) continue;
@@ -67,8 +68,8 @@ void refit(Tree& tree, const Scene& scene) {
     }
   });
   for (uint32_t d = max_depth + 1; d-- > 0;) {
-    tbb::parallel_for(tbb::blocked_range<uint32_t>(level_start[d], level_start[d + 1], 1024),
-                      [&](const tbb::blocked_range<uint32_t>& r) {
+    par::for_range<uint32_t>(level_start[d], level_start[d + 1], par::kGrainHeavy,
+                             [&](const par::Range<uint32_t>& r) {
                         for (uint32_t k = r.begin(); k != r.end(); ++k) {
                           Node& n = tree.nodes[by_level[k]];
                           n.bounds = merge(tree.nodes[n.first].bounds, tree.nodes[n.first + 1].bounds);

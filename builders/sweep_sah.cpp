@@ -27,6 +27,7 @@
 #include <limits>
 
 #include "builders/sweep_sah.hpp"
+#include "core/parallel.hpp"
 #include "builders/detail/sah_split.hpp"
 #include "builders/detail/top_down.hpp"
 #include "core/error.hpp"
@@ -52,7 +53,7 @@ class SweepSplitter {
         return cx < cy || (cx == cy && x < y);
       });
     };
-    tbb::parallel_invoke([&] { sort_axis(0); }, [&] { sort_axis(1); }, [&] { sort_axis(2); });
+    par::invoke([&] { sort_axis(0); }, [&] { sort_axis(1); }, [&] { sort_axis(2); });
     right_area_.resize(n);
     tmp_.resize(n);
     left_side_.resize(n);

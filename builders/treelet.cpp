@@ -52,6 +52,7 @@
 #include <limits>
 
 #include "builders/treelet.hpp"
+#include "core/parallel.hpp"
 #include "builders/detail/sah_split.hpp"
 #include "builders/detail/huge_pages.hpp"
 #include "core/error.hpp"
@@ -72,7 +73,7 @@ constexpr double kMinGain = 1e-9;
 // Subtrees of at most this many triangles are one task of a round (processed in
 // reverse preorder by one thread); above it, nodes go level by level. A count, not a
 // thread count, so the schedule is the same on every machine.
-constexpr uint32_t kTaskTris = 1u << 12;
+constexpr uint32_t kTaskTris = par::kSubtreeGrain;
 
 // Per subset of a treelet's leaves (bit j = leaf j). Boxes are structure-of-arrays so
 // that the passes filling all subsets at once vectorize.
@@ -219,13 +220,13 @@ class TreeletOptimizer {
       levels.push_back(std::move(level));
       level = std::move(next);
     }
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, tasks.size(), 1), [&](const tbb::blocked_range<size_t>& r) {
+    par::for_range<size_t>(0, tasks.size(), par::kGrainOne, [&](const par::Range<size_t>& r) {
       Scratch& s = scratch_.local();
       for (size_t i = r.begin(); i != r.end(); ++i) optimize_subtree(tasks[i], gamma, s);
     });
     for (size_t d = levels.size(); d-- > 0;) {
       const std::vector<uint32_t>& nodes = levels[d];
-      tbb::parallel_for(tbb::blocked_range<size_t>(0, nodes.size(), 4), [&](const tbb::blocked_range<size_t>& r) {
+      par::for_range<size_t>(0, nodes.size(), 4, [&](const par::Range<size_t>& r) {
         Scratch& s = scratch_.local();
         for (size_t i = r.begin(); i != r.end(); ++i) optimize(nodes[i], s);
       });

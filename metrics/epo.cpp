@@ -1,5 +1,6 @@
 // EPO (Aila, Karras, Laine 2013); the definition and the normalization are in epo.hpp.
 #include "metrics/epo.hpp"
+#include "core/parallel.hpp"
 
 #include <tbb/parallel_for.h>
 
@@ -145,7 +146,7 @@ EpoResult epo_cost(const Tree& tree, const Scene& scene, float ct, float ci) {
     double inner = 0.0, leaf = 0.0, leaf_unweighted = 0.0;
   };
   std::vector<Sums> sums(chunks);
-  tbb::parallel_for(uint32_t(0), chunks, [&](uint32_t c) {
+  par::for_each_index(chunks, [&](uint32_t c) {
     Sums s;
     std::vector<uint32_t> stack;
     stack.reserve(128);

@@ -273,7 +273,14 @@ TEST_CASE("bvhlab advise writes bvhlab.advice/1; bad input exits 2", "[advise]")
 // (an error in either term shows); to keep it stable on a noisy 2-core machine,
 // everything runs on one thread, and the prediction and the measurement are each
 // taken three times, interleaved, and compared by their medians.
-TEST_CASE("advise: predicted total within 25% of the measured total", "[advise]") {
+TEST_CASE("advise: predicted total within 25% of the measured total (release builds)", "[advise]") {
+#ifdef BVHLAB_SANITIZED
+  // ASan and UBSan slow building and tracing by different factors, and the shared
+  // machine's noise on top left a sanitized run 29% off: the prediction is a claim
+  // about the product, which the release run checks.
+  SUCCEED("not checked under the sanitizers");
+  return;
+#endif
   const Scene scene = load_scene("cgal:armadillo", true);
   const std::string pipeline = "binned_sah";
   AdviseOptions o;

@@ -1,5 +1,6 @@
 // Embree 3 native scene: see embree_scene.hpp.
 #include "traversal/embree_scene.hpp"
+#include "core/parallel.hpp"
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -158,7 +159,7 @@ double EmbreeScene::trace_parallel(std::span<const Ray> rays, Query q, std::span
   BVHLAB_CHECK_EQ(rays.size(), hits.size());
   const auto t0 = std::chrono::steady_clock::now();
   exec.run([&] {
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, rays.size(), kRayGrain), [&](const tbb::blocked_range<size_t>& br) {
+    par::for_range<size_t>(0, rays.size(), par::kGrainRays, [&](const par::Range<size_t>& br) {
       if (q == Query::AnyHit)
         for (size_t i = br.begin(); i < br.end(); ++i) hits[i] = any_hit(rays[i]);
       else

@@ -1,5 +1,6 @@
 // References for traversal results; see reference.hpp.
 #include "traversal/reference.hpp"
+#include "core/parallel.hpp"
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -31,7 +32,7 @@ Hit brute_force_one(const Scene& scene, const Ray& ray, Query q) {
 std::vector<Hit> brute_force(const Scene& scene, std::span<const Ray> rays, Query q, Executor& exec) {
   std::vector<Hit> hits(rays.size());
   exec.run([&] {
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, rays.size(), 16), [&](const tbb::blocked_range<size_t>& br) {
+    par::for_range<size_t>(0, rays.size(), 16, [&](const par::Range<size_t>& br) {
       for (size_t i = br.begin(); i < br.end(); ++i) hits[i] = brute_force_one(scene, rays[i], q);
     });
   });

@@ -1,6 +1,7 @@
 // Stack-based single-ray traversal; see traverse.hpp for the method and its
 // determinism guarantees.
 #include "traversal/traverse.hpp"
+#include "core/parallel.hpp"
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -155,7 +156,7 @@ void Traverser::trace(std::span<const Ray> rays, Query q, std::span<Hit> hits) c
 void Traverser::trace_parallel(std::span<const Ray> rays, Query q, std::span<Hit> hits, Executor& exec) const {
   BVHLAB_CHECK_EQ(rays.size(), hits.size());
   exec.run([&] {
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, rays.size(), kRayGrain), [&](const tbb::blocked_range<size_t>& br) {
+    par::for_range<size_t>(0, rays.size(), par::kGrainRays, [&](const par::Range<size_t>& br) {
       trace_range<false>(rays.subspan(br.begin(), br.size()), q, hits.subspan(br.begin(), br.size()), nullptr);
     });
   });
@@ -166,7 +167,7 @@ void Traverser::trace_counted(std::span<const Ray> rays, Query q, std::span<Hit>
   BVHLAB_CHECK_EQ(rays.size(), hits.size());
   BVHLAB_CHECK_EQ(rays.size(), counters.size());
   exec.run([&] {
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, rays.size(), kRayGrain), [&](const tbb::blocked_range<size_t>& br) {
+    par::for_range<size_t>(0, rays.size(), par::kGrainRays, [&](const par::Range<size_t>& br) {
       trace_range<true>(rays.subspan(br.begin(), br.size()), q, hits.subspan(br.begin(), br.size()),
                         counters.data() + br.begin());
     });

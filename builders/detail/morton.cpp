@@ -1,4 +1,5 @@
 #include "builders/detail/morton.hpp"
+#include "core/parallel.hpp"
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -36,17 +37,18 @@ uint64_t MortonGrid::code(Vec3 c) const {
 }
 
 Aabb centroid_bounds(const std::vector<Vec3>& centroids) {
-  return tbb::parallel_reduce(
-      tbb::blocked_range<size_t>(0, centroids.size(), 1 << 14), Aabb::empty(),
-      [&](const tbb::blocked_range<size_t>& r, Aabb b) {
-        for (size_t i = r.begin(); i != r.end(); ++i) b.extend(centroids[i]);
+  return par::reduce_chunks(
+      centroids.size(), par::kGrainElements, Aabb::empty(),
+      [&](size_t begin, size_t end) {
+        Aabb b;
+        for (size_t i = begin; i != end; ++i) b.extend(centroids[i]);
         return b;
       },
       [](Aabb a, const Aabb& b) { return merge(a, b); });
 }
 
 void morton_codes(const std::vector<Vec3>& centroids, const MortonGrid& grid, uint64_t* codes) {
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, centroids.size(), 1 << 14), [&](const tbb::blocked_range<size_t>& r) {
+  par::for_range<size_t>(0, centroids.size(), par::kGrainElements, [&](const par::Range<size_t>& r) {
     for (size_t i = r.begin(); i != r.end(); ++i) codes[i] = grid.code(centroids[i]);
   });
 }

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "builders/detail/huge_pages.hpp"
+#include "core/parallel.hpp"
 #include "core/error.hpp"
 
 namespace bvhlab::detail {
@@ -55,7 +56,7 @@ const uint64_t* radix_sort_impl(uint64_t* keys, uint32_t* values, uint64_t* key_
     const uint64_t mask = buckets - 1;
     offsets.assign(chunks * buckets, 0);
 
-    tbb::parallel_for(size_t(0), chunks, [&](size_t c) {
+    par::for_each_index(chunks, [&](size_t c) {
       size_t* h = offsets.data() + c * buckets;
       const size_t end = std::min(n, (c + 1) * chunk_len);
       for (size_t i = c * chunk_len; i < end; ++i) ++h[(src_k[i] >> shift) & mask];
@@ -77,7 +78,7 @@ const uint64_t* radix_sort_impl(uint64_t* keys, uint32_t* values, uint64_t* key_
       if (digit_total == n) single_digit = true;
     }
     if (!single_digit) {
-      tbb::parallel_for(size_t(0), chunks, [&](size_t c) {
+      par::for_each_index(chunks, [&](size_t c) {
         size_t* o = offsets.data() + c * buckets;
         const size_t end = std::min(n, (c + 1) * chunk_len);
         for (size_t i = c * chunk_len; i < end; ++i) {
@@ -92,7 +93,7 @@ const uint64_t* radix_sort_impl(uint64_t* keys, uint32_t* values, uint64_t* key_
     shift += digit_bits;
   }
   if (src_k != keys && copy_back) {  // an odd number of passes ran: copy back
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, n, size_t(1) << 16), [&](const tbb::blocked_range<size_t>& r) {
+    par::for_range<size_t>(0, n, size_t(1) << 16, [&](const par::Range<size_t>& r) {
       std::copy(src_k + r.begin(), src_k + r.end(), keys + r.begin());
       if constexpr (kWithValues) std::copy(src_v + r.begin(), src_v + r.end(), values + r.begin());
     });

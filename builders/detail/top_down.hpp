@@ -24,6 +24,7 @@
 #include <vector>
 
 #include "builders/detail/huge_pages.hpp"
+#include "core/parallel.hpp"
 #include "core/error.hpp"
 #include "core/tree.hpp"
 
@@ -64,7 +65,7 @@ inline void flatten_into(const SubtreeBuffer& b, Node* out, uint32_t slot, uint3
     link_base[i] = next;
     next += static_cast<uint32_t>(subtree_node_count(*b.links[i].sub)) - 1;
   }
-  tbb::parallel_for(size_t(0), b.links.size(), [&](size_t i) {
+  par::for_each_index(b.links.size(), [&](size_t i) {
     flatten_into(*b.links[i].sub, out, place(b.links[i].slot), link_base[i]);
   });
 }
@@ -125,7 +126,7 @@ struct TopDownOptions {
   // A subtree with more primitives than this gets its own task (and buffer); at or
   // below it, the subtree is built sequentially by the task that reached it. A count
   // threshold, not a thread count: the layout must not depend on the machine.
-  uint32_t spawn_above = 4096;
+  uint32_t spawn_above = par::kSubtreeGrain;
 };
 
 // Generic top-down recursion. Splitter requirements:

@@ -1,4 +1,5 @@
 #include "builders/detail/triangle_split.hpp"
+#include "core/parallel.hpp"
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -187,10 +188,11 @@ uint32_t split_one(const Triangle& t, const Aabb& box, uint32_t splits, const Mo
 }  // namespace
 
 MortonGrid split_grid(const BuildInput& in, MortonBits bits) {
-  const Aabb box = tbb::parallel_reduce(
-      tbb::blocked_range<size_t>(0, in.bounds.size(), 1 << 14), Aabb::empty(),
-      [&](const tbb::blocked_range<size_t>& r, Aabb b) {
-        for (size_t i = r.begin(); i != r.end(); ++i) b.extend(in.bounds[i]);
+  const Aabb box = par::reduce_chunks(
+      in.bounds.size(), par::kGrainElements, Aabb::empty(),
+      [&](size_t begin, size_t end) {
+        Aabb b;
+        for (size_t i = begin; i != end; ++i) b.extend(in.bounds[i]);
         return b;
       },
       [](Aabb a, const Aabb& b) { return merge(a, b); });
@@ -202,7 +204,7 @@ SplitInput split_triangles(const Scene& scene, const BuildInput& in, double budg
   SplitInput out;
   const uint64_t max_extra = uint64_t(std::floor(std::clamp(budget, 0.0, 1.0) * double(n)));
   std::vector<double> priority(n, 0.0);
-  tbb::parallel_for(tbb::blocked_range<uint32_t>(0, n, 1 << 12), [&](const tbb::blocked_range<uint32_t>& r) {
+  par::for_range<uint32_t>(0, n, par::kGrainHeavy, [&](const par::Range<uint32_t>& r) {
     for (uint32_t k = r.begin(); k != r.end(); ++k) {
       const Triangle& t = scene.triangles[in.ids[k]];
       const Aabb& b = in.bounds[k];
@@ -231,10 +233,11 @@ SplitInput split_triangles(const Scene& scene, const BuildInput& in, double budg
   std::vector<uint32_t> splits(n, 0);
   if (max_extra > 0 && sum > 0.0) {
     auto total = [&](double scale) {
-      return tbb::parallel_reduce(
-          tbb::blocked_range<uint32_t>(0, n, 1 << 14), uint64_t(0),
-          [&](const tbb::blocked_range<uint32_t>& r, uint64_t acc) {
-            for (uint32_t k = r.begin(); k != r.end(); ++k)
+      return par::reduce_chunks(
+          n, uint32_t(par::kGrainElements), uint64_t(0),
+          [&](uint32_t begin, uint32_t end) {
+            uint64_t acc = 0;
+            for (uint32_t k = begin; k != end; ++k)
               acc += uint64_t(std::min(std::floor(scale * priority[k]), double(max_extra)));
             return acc;
           },
@@ -247,7 +250,7 @@ SplitInput split_triangles(const Scene& scene, const BuildInput& in, double budg
       const double mid = 0.5 * (lo + hi);
       (total(mid) <= max_extra ? lo : hi) = mid;
     }
-    tbb::parallel_for(tbb::blocked_range<uint32_t>(0, n, 1 << 14), [&](const tbb::blocked_range<uint32_t>& r) {
+    par::for_range<uint32_t>(0, n, par::kGrainElements, [&](const par::Range<uint32_t>& r) {
       for (uint32_t k = r.begin(); k != r.end(); ++k)
         splits[k] = uint32_t(std::min(std::floor(lo * priority[k]), double(max_extra)));
     });
@@ -260,7 +263,7 @@ SplitInput split_triangles(const Scene& scene, const BuildInput& in, double budg
   BVHLAB_CHECK(slots <= uint64_t(std::numeric_limits<uint32_t>::max()));
   std::vector<Aabb> boxes(slots);
   std::vector<uint32_t> made(n, 0);
-  tbb::parallel_for(tbb::blocked_range<uint32_t>(0, n, 1 << 10), [&](const tbb::blocked_range<uint32_t>& r) {
+  par::for_range<uint32_t>(0, n, par::kGrainHeavy, [&](const par::Range<uint32_t>& r) {
     for (uint32_t k = r.begin(); k != r.end(); ++k) {
       if (splits[k] == 0) {
         boxes[slot[k]] = in.bounds[k];
@@ -282,7 +285,7 @@ SplitInput split_triangles(const Scene& scene, const BuildInput& in, double budg
   o.bounds.resize(at[n]);
   o.centroids.resize(at[n]);
   o.ids.resize(at[n]);
-  tbb::parallel_for(tbb::blocked_range<uint32_t>(0, n, 1 << 12), [&](const tbb::blocked_range<uint32_t>& r) {
+  par::for_range<uint32_t>(0, n, par::kGrainHeavy, [&](const par::Range<uint32_t>& r) {
     for (uint32_t k = r.begin(); k != r.end(); ++k)
       for (uint32_t j = 0; j < made[k]; ++j) {
         const Aabb& b = boxes[slot[k] + j];
