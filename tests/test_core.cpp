@@ -9,42 +9,14 @@
 #include "core/scene.hpp"
 #include "core/tree.hpp"
 #include "core/tree_io.hpp"
-#include "metrics/sah.hpp"
+#include "test_trees.hpp"
 
 using namespace bvhlab;
+using bvhlab::test::box_of;
+using bvhlab::test::four_triangles;
+using bvhlab::test::valid_tree;
 
 namespace {
-
-// Four unit triangles along x: triangle i spans x in [2i, 2i+1].
-Scene four_triangles() {
-  Scene s;
-  s.name = "hand:four";
-  for (int i = 0; i < 4; ++i) {
-    const float x = 2.f * i;
-    s.triangles.push_back({{x, 0, 0}, {x + 1, 0, 0}, {x, 1, 0}});
-  }
-  s.classify();
-  return s;
-}
-
-Aabb box_of(const Scene& s, std::initializer_list<uint32_t> ids) {
-  Aabb b;
-  for (uint32_t i : ids) b.extend(s.triangles[i].bounds());
-  return b;
-}
-
-// root(0) -> 1 {0,1}, 2 -> 3 {2}, 4 {3}
-Tree valid_tree(const Scene& s) {
-  Tree t;
-  t.nodes.resize(5);
-  t.nodes[0] = {box_of(s, {0, 1, 2, 3}), 1, 0};
-  t.nodes[1] = {box_of(s, {0, 1}), 0, 2};
-  t.nodes[2] = {box_of(s, {2, 3}), 3, 0};
-  t.nodes[3] = {box_of(s, {2}), 2, 1};
-  t.nodes[4] = {box_of(s, {3}), 3, 1};
-  t.refs = {0, 1, 2, 3};
-  return t;
-}
 
 bool mentions(const std::vector<std::string>& v, const std::string& what) {
   for (const auto& line : v)
@@ -243,23 +215,6 @@ TEST_CASE("excluded triangles stay in the scene but not in the build input", "[c
   CHECK(in.ids == std::vector<uint32_t>{0, 2, 3});
   CHECK(in.triangle_count == 4);
   CHECK(s.bounds() == box_of(s, {0, 2, 3}));
-}
-
-TEST_CASE("SAH of a hand-built tree", "[core][sah]") {
-  const Scene s = four_triangles();
-  const Tree t = valid_tree(s);
-  // Boxes are flat (z extent 0), so SA = 2*w*h. Root: 7x1 -> 14. Node 1: 3x1 -> 6.
-  // Node 2: 3x1 -> 6. Leaves 3, 4: 1x1 -> 2 each.
-  // C = ct*(14 + 6)/14 + ci*(6*2 + 2*1 + 2*1)/14 = 20/14 + 16/14 = 36/14 with ct = ci = 1.
-  const SahResult r = sah_cost(t, 1.f, 1.f);
-  CHECK(r.cost == Approx(36.0 / 14.0).epsilon(1e-12));
-  // ct = 2, ci = 0.5: 2*20/14 + 0.5*16/14 = 48/14.
-  CHECK(sah_cost(t, 2.f, 0.5f).cost == Approx(48.0 / 14.0).epsilon(1e-12));
-  // A single leaf of N triangles costs ci*N.
-  Tree leaf;
-  leaf.nodes = {{box_of(s, {0, 1, 2, 3}), 0, 4}};
-  leaf.refs = {0, 1, 2, 3};
-  CHECK(sah_cost(leaf, 1.f, 3.f).cost == Approx(12.0));
 }
 
 TEST_CASE("one-triangle scene: hash and tree bytes as worked in docs/tree-format.md", "[core][tree_io]") {

@@ -74,6 +74,24 @@ double naive_epo(const Tree& t, const Scene& s, float ct, float ci) {
 
 }  // namespace
 
+// Every hand-computed SAH case lives here, beside the metric.
+TEST_CASE("SAH of a hand-built tree of four triangles, at two cost settings", "[metrics]") {
+  const Scene s = test::four_triangles();
+  const Tree t = test::valid_tree(s);
+  // Boxes are flat (z extent 0), so SA = 2*w*h. Root: 7x1 -> 14. Node 1: 3x1 -> 6.
+  // Node 2: 3x1 -> 6. Leaves 3, 4: 1x1 -> 2 each.
+  // C = ct*(14 + 6)/14 + ci*(6*2 + 2*1 + 2*1)/14 = 20/14 + 16/14 = 36/14 with ct = ci = 1.
+  const SahResult r = sah_cost(t, 1.f, 1.f);
+  CHECK(r.cost == Approx(36.0 / 14.0).epsilon(1e-12));
+  // ct = 2, ci = 0.5: 2*20/14 + 0.5*16/14 = 48/14.
+  CHECK(sah_cost(t, 2.f, 0.5f).cost == Approx(48.0 / 14.0).epsilon(1e-12));
+  // A single leaf of N triangles costs ci*N.
+  Tree leaf;
+  leaf.nodes = {{test::box_of(s, {0, 1, 2, 3}), 0, 4}};
+  leaf.refs = {0, 1, 2, 3};
+  CHECK(sah_cost(leaf, 1.f, 3.f).cost == Approx(12.0));
+}
+
 TEST_CASE("SAH of a single leaf of N triangles is ci * N", "[metrics]") {
   // Five triangles anywhere, one leaf: C = ci * SA(root)/SA(root) * 5 = 2 * 5 = 10.
   Scene s = random_scene(5, 3, 0.1f);

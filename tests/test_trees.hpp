@@ -3,6 +3,7 @@
 #pragma once
 
 #include <algorithm>
+#include <initializer_list>
 #include <cstdint>
 #include <utility>
 #include <vector>
@@ -66,6 +67,38 @@ inline Tree median_tree(const Scene& s, uint32_t max_leaf) {
   t.nodes.resize(1);
   median_build(s, ids, 0, uint32_t(ids.size()), 0, t, max_leaf);
   t.refs = ids;
+  return t;
+}
+
+// The hand-made tree the core and metrics tests share.
+// Four unit triangles along x: triangle i spans x in [2i, 2i+1].
+inline Scene four_triangles() {
+  Scene s;
+  s.name = "hand:four";
+  for (int i = 0; i < 4; ++i) {
+    const float x = 2.f * i;
+    s.triangles.push_back({{x, 0, 0}, {x + 1, 0, 0}, {x, 1, 0}});
+  }
+  s.classify();
+  return s;
+}
+
+inline Aabb box_of(const Scene& s, std::initializer_list<uint32_t> ids) {
+  Aabb b;
+  for (uint32_t i : ids) b.extend(s.triangles[i].bounds());
+  return b;
+}
+
+// root(0) -> 1 {0,1}, 2 -> 3 {2}, 4 {3}
+inline Tree valid_tree(const Scene& s) {
+  Tree t;
+  t.nodes.resize(5);
+  t.nodes[0] = {box_of(s, {0, 1, 2, 3}), 1, 0};
+  t.nodes[1] = {box_of(s, {0, 1}), 0, 2};
+  t.nodes[2] = {box_of(s, {2, 3}), 3, 0};
+  t.nodes[3] = {box_of(s, {2}), 2, 1};
+  t.nodes[4] = {box_of(s, {3}), 3, 1};
+  t.refs = {0, 1, 2, 3};
   return t;
 }
 
