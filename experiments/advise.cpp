@@ -269,6 +269,7 @@ Json advice_json(const Scene& scene, const AdviseOptions& o, const Advice& a, co
   Json ranking = Json::array();
   for (const RankedPipeline& r : a.ranking)
     ranking.push_back({{"pipeline", r.cost.pipeline},
+                       {"reference", Pipeline::parse(r.cost.pipeline).builder().reference},
                        {"build_ms", r.cost.build_ms},
                        {"ns_per_ray", r.cost.ns_per_ray},
                        {"total_ms", r.total_ms},

@@ -125,6 +125,8 @@ def is_embree(r):
     b = r.get("build") or {}
     if "embree_call_ms" in b:
         return True
+    if REGISTRY["reference"] is not None:
+        return builder_of(r) in REGISTRY["reference"]
     return builder_of(r).startswith("embree")
 
 
@@ -797,18 +799,35 @@ def chart_scaling(results, o):
 
 # ---------------------------------------------------------------- refit
 
-REFIT_STAGE = re.compile(r"\+refit(?=[:+]|$)(:[^+]*)?")
+# Stage properties from the registry (`bvhlab builders --json`, handed over by `bvhlab
+# plot` as --registry FILE): the passes that move a tree to another scene, and the
+# builders of other libraries. Without a registry, today's names.
+REGISTRY = {"target_passes": ["refit"], "reference": None}
+
+
+def load_registry(path):
+    if not path:
+        return
+    with open(path) as f:
+        stages = json.load(f)["stages"]
+    REGISTRY["target_passes"] = [e["name"] for e in stages if e["kind"] == "pass" and e["needs_target_scene"]]
+    REGISTRY["reference"] = {e["name"] for e in stages if e["reference"]}
+
+
+def target_stage_re():
+    names = "|".join(re.escape(n) for n in REGISTRY["target_passes"]) or "(?!)"
+    return re.compile(r"\+(?:" + names + r")(?=[:+]|$)(:[^+]*)?")
 
 
 def without_refit(r):
     """The pipeline that rebuilds what r refits: r's pipeline without its refit stage."""
-    return REFIT_STAGE.sub("", r["pipeline"])
+    return target_stage_re().sub("", r["pipeline"])
 
 
 def same_without_refit(r, rb):
     """rb is r's pipeline less the refit stage: by config where both have it, else by name."""
     if r.get("config") and rb.get("config"):
-        a = dict(r["config"], passes=[p for p in passes_of(r) if p.get("pass") != "refit"])
+        a = dict(r["config"], passes=[p for p in passes_of(r) if p.get("pass") not in REGISTRY["target_passes"]])
         return a == rb["config"]
     return rb["pipeline"] == without_refit(r)
 
@@ -819,7 +838,7 @@ def refit_series(refits, rebuilds, o):
     for r in refits:
         frame = r["experiment"]["refit_to"]
         rb = next((b for b in rebuilds.get(frame, []) if same_without_refit(r, b)), None)
-        refit_ms = stage_ms(r, "refit")
+        refit_ms = next((stage_ms(r, n) for n in REGISTRY["target_passes"] if stage_ms(r, n) is not None), None)
         if rb is None:
             missing.add(r["pipeline"])
             continue
@@ -832,7 +851,7 @@ def refit_series(refits, rebuilds, o):
         series.setdefault(label, []).append(
             (amp, r["sah"]["cost"] / rb["sah"]["cost"], rb["build"]["time_ms"]["median"] - refit_ms))
     for p in sorted(missing):
-        o.skip(f"refit series {p}: the results hold no rebuild of {REFIT_STAGE.sub('', p)} "
+        o.skip(f"refit series {p}: the results hold no rebuild of {target_stage_re().sub('', p)} "
                "(the same pipeline without its refit stage) on the frames")
     return series
 
@@ -1003,7 +1022,8 @@ def chart_advice(data, o):
     fig, ax = plt.subplots(figsize=(9, 5.6), dpi=DPI)
     for e in ranking:
         ys = [e["build_ms"] + x * e["ns_per_ray"] * 1e-6 for x in xs]
-        ax.plot(xs, ys, lw=1.4, ls="--" if e["pipeline"].startswith("embree") else "-", label=e["pipeline"])
+        ax.plot(xs, ys, lw=1.4, ls="--" if e.get("reference", e["pipeline"].startswith("embree")) else "-",
+                label=e["pipeline"])
     ax.axvline(n, color="black", lw=0.8, ls=":")
     ax.annotate(f"N = {n:,}", (n, 0), xycoords=("data", "axes fraction"), textcoords="offset points",
                 xytext=(4, 8), fontsize=8)
@@ -1033,7 +1053,9 @@ def main():
     ap.add_argument("inputs", nargs="+", metavar="FILE")
     ap.add_argument("--out", required=True)
     ap.add_argument("--machine", default="")
+    ap.add_argument("--registry", default="", help="bvhlab builders --json output (bvhlab plot passes it)")
     a = ap.parse_args()
+    load_registry(a.registry)
     results, advice = load_inputs(a.inputs)
     os.makedirs(a.out, exist_ok=True)
     tool = next((r["tool"] for r in results if r.get("tool")), None)

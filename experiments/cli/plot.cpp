@@ -4,10 +4,13 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <memory>
 
+#include "builders/builder.hpp"
 #include "core/error.hpp"
 #include "experiments/cli/common.hpp"
 #include "experiments/commands.hpp"
@@ -29,9 +32,21 @@ int run_plot_script(const std::vector<std::string>& inputs, const std::string& o
   if (!fs::exists(script)) throw InputError(script + ": plot script not found (set BVHLAB_PLOT_SCRIPT)");
   std::string python = "/usr/bin/python3";
   if (const char* p = std::getenv("BVHLAB_PYTHON")) python = p;
+  // The stages' properties, from the one registry, so the script tests no names.
+  char registry[] = "/tmp/bvhlab-registry-XXXXXX";
+  const int fd = ::mkstemp(registry);
+  if (fd < 0) throw InputError(std::string("cannot create a temporary file: ") + std::strerror(errno));
+  const std::string text = Registry::instance().to_json().dump();
+  const bool written = ::write(fd, text.data(), text.size()) == ssize_t(text.size());
+  ::close(fd);
+  struct Remove {
+    const char* path;
+    ~Remove() { ::unlink(path); }
+  } remove{registry};
+  if (!written) throw InputError(std::string("cannot write ") + registry);
   std::vector<std::string> args = {python, script};
   args.insert(args.end(), inputs.begin(), inputs.end());
-  args.insert(args.end(), {"--out", out_dir, "--machine", cpu_name()});
+  args.insert(args.end(), {"--out", out_dir, "--machine", cpu_name(), "--registry", registry});
   std::vector<char*> argv;
   for (auto& a : args) argv.push_back(a.data());
   argv.push_back(nullptr);
