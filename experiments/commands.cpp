@@ -5,8 +5,10 @@
 #include <iomanip>
 #include <iostream>
 #include <sstream>
+#include <variant>
 
 #include "builders/builder.hpp"
+#include "builders/collapse_wide.hpp"
 #include "core/stats.hpp"
 #include "core/error.hpp"
 #include "core/tree_io.hpp"
@@ -14,9 +16,11 @@
 #include "experiments/lod_report.hpp"
 #include "metrics/epo.hpp"
 #include "metrics/sah.hpp"
+#include "metrics/wide_stats.hpp"
 #include "traversal/eval.hpp"
 #include "traversal/exact.hpp"
 #include "traversal/rays.hpp"
+#include "traversal/traverse_wide.hpp"
 
 namespace bvhlab {
 namespace {
@@ -115,6 +119,8 @@ Json ray_set_json(const RaySetEval& s, const EvalResult& r) {
             {"query", s.query == Query::ClosestHit ? "closest" : "any"},
             {"node_tests", {{"mean", s.node_tests.mean}, {"p99", s.node_tests.p99}, {"max", s.node_tests.max}}},
             {"tri_tests", {{"mean", s.tri_tests.mean}, {"p99", s.tri_tests.p99}, {"max", s.tri_tests.max}}},
+            {"node_visits", {{"mean", s.node_visits.mean}, {"p99", s.node_visits.p99}, {"max", s.node_visits.max}}},
+            {"kernel", s.kernel},
             {"hits", s.hits},
             {"hit_fraction", optional_json(s.hit_fraction)},
             {"agree_with_reference", s.agree_with_reference},
@@ -169,6 +175,50 @@ void add_embree_native(Json& j, const EvalResult& r) {
   if (!other.empty()) j["embree_native"]["other"] = std::move(other);
 }
 
+Json layout_json(const Layout& l, const LayoutStats& st, double collapse_ms) {
+  Json j = {{"name", l.name},
+            {"width", st.width},
+            {"collapse", l.config.width == 2 ? "none" : to_string(l.config.collapse)},
+            {"config", l.resolved},
+            {"nodes", st.nodes},
+            {"leaves", st.leaves},
+            {"fill_rate", st.fill_rate},
+            {"memory_bytes", st.memory_bytes},
+            {"sah", {{"cost", st.sah.cost}, {"ct", st.sah.ct}, {"ci", st.sah.ci}, {"normalization", "root_area"}}},
+            {"collapse_ms", collapse_ms}};
+  return j;
+}
+
+// The tracer of a wide layout (null for bvh2) and the result's `layout` block.
+struct LayoutTracer {
+  std::variant<std::monostate, WideTree<4>, WideTree<8>> tree;
+  std::unique_ptr<RayTracer> tracer;
+};
+
+LayoutTracer make_layout(Json& j, const Scene& scene, const Tree& tree, const EvalSpec& spec, float ct, float ci) {
+  const Layout l = Layout::parse(spec.layout);
+  LayoutTracer out;
+  if (l.config.width == 2) {
+    if (!spec.kernel.empty() && spec.kernel != "auto" && spec.kernel != "scalar")
+      throw InputError("kernel '" + spec.kernel + "': layout bvh2 has the scalar kernel only");
+    j["layout"] = layout_json(l, binary_layout_stats(tree, ct, ci), 0.0);
+    return out;
+  }
+  const Kernel k = pick_kernel(int(l.config.width), spec.kernel);
+  const auto t0 = std::chrono::steady_clock::now();
+  AnyWideTree wide = collapse_any(tree, l.config);
+  const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  std::visit(
+      [&](auto& w) {
+        constexpr int W = std::decay_t<decltype(w)>::kWidth;
+        j["layout"] = layout_json(l, wide_stats(w, ct, ci), ms);
+        auto& kept = out.tree.template emplace<WideTree<W>>(std::move(w));
+        out.tracer = std::make_unique<WideTraverser<W>>(kept, scene, k);
+      },
+      wide);
+  return out;
+}
+
 }  // namespace
 
 void add_evaluation(Json& j, const Scene& scene, const Tree& tree, const EvalSpec& spec, unsigned threads, float ct,
@@ -180,14 +230,18 @@ void add_evaluation(Json& j, const Scene& scene, const Tree& tree, const EvalSpe
     const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     j["epo"] = {{"cost", e.cost}, {"inner", e.inner}, {"leaf", e.leaf}, {"ct", e.ct}, {"ci", e.ci}, {"time_ms", ms}};
   }
-  if (spec.rays.empty()) return;
+  if (spec.rays.empty()) {
+    if (spec.layout != "bvh2") make_layout(j, scene, tree, spec, ct, ci);  // the layout block alone
+    return;
+  }
+  const LayoutTracer lt = make_layout(j, scene, tree, spec, ct, ci);
   EvalOptions eo;
   eo.rays.width = eo.rays.height = spec.width;
   eo.rays.camera = spec.camera;
   eo.threads = threads;
   eo.embree_native = spec.embree_native;
   if (j.contains("embree_native")) eo.embree_build_runs = 0;  // measure() timed them
-  const EvalResult r = evaluate(scene, tree, spec.rays, eo);
+  const EvalResult r = evaluate(scene, tree, spec.rays, eo, lt.tracer.get());
 
   Json rays = Json::object(), debug = Json::object();
   size_t disagreeing = 0, disagreeing_exact = 0;
@@ -342,13 +396,14 @@ Measured measure(const MeasureSpec& spec, const Scene& scene, const Scene* refit
     j["violations"] = m.violations;
     return m;  // rays through an invalid tree would measure a bug
   }
-  if (!spec.eval.rays.empty() || spec.eval.epo) add_evaluation(j, final_scene, m.tree, spec.eval, exec.threads(), pipeline.common().ct, pipeline.common().ci);
+  if (!spec.eval.rays.empty() || spec.eval.epo || spec.eval.layout != "bvh2") add_evaluation(j, final_scene, m.tree, spec.eval, exec.threads(), pipeline.common().ct, pipeline.common().ci);
   j["build"]["peak_rss_bytes"] = peak_rss_bytes();
   return m;
 }
 
 int cmd_build(const BuildOptions& o) {
-  Pipeline::parse(o.pipeline);  // a typo in the pipeline costs nothing
+  Pipeline::parse(o.pipeline);  // a typo in the pipeline or layout costs nothing
+  Layout::parse(o.layout);
   const Scene scene = load_scene(o.scene, o.quiet);
   Scene target;
   if (!o.refit_to.empty()) target = load_scene(o.refit_to, o.quiet);
@@ -357,6 +412,7 @@ int cmd_build(const BuildOptions& o) {
   spec.threads = o.threads;
   spec.runs = o.runs;
   spec.eval.embree_native = o.embree_native;
+  spec.eval.layout = o.layout;
   const Measured m = measure(spec, scene, o.refit_to.empty() ? nullptr : &target);
 
   if (!o.tree_out.empty()) write_file_atomic(o.tree_out, m.tree_bytes);
@@ -377,6 +433,8 @@ namespace bvhlab {
 int cmd_eval(const EvalCliOptions& o) {
   const std::vector<std::string> sets = split_list(o.rays);
   const CameraKind camera = parse_camera(o.camera);  // before the scene: a typo costs nothing
+  const Layout layout = Layout::parse(o.layout);
+  if (layout.config.width != 2) pick_kernel(int(layout.config.width), o.kernel);
   const Scene scene = load_scene(o.scene, o.quiet);
   const TreeFile f = read_tree(o.tree_in);
   expect_tree_matches(f, scene, o.tree_in);
@@ -406,6 +464,8 @@ int cmd_eval(const EvalCliOptions& o) {
   EvalSpec spec{sets, o.width, o.epo, !o.no_embree, o.debug_out};
   spec.exact_rays = o.exact_rays;
   spec.camera = camera;
+  spec.layout = o.layout;
+  spec.kernel = o.kernel;
   add_evaluation(j, scene, f.tree, spec, exec.threads(), o.ct, o.ci);
   j["build"]["peak_rss_bytes"] = peak_rss_bytes();
   if (!o.json_out.empty()) write_json(o.json_out, j);

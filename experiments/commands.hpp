@@ -29,6 +29,8 @@ struct EvalSpec {
   std::string debug_out;          // where to list disagreements with the reference
   uint32_t exact_rays = kDefaultExactSample;  // rays per set checked exactly (traversal/exact.hpp); 0: none
   CameraKind camera = CameraKind::Framed;     // the primary camera (traversal/rays.hpp)
+  std::string layout = "bvh2";    // what the rays traverse (builders/collapse_wide.hpp): bvh2, bvh4, bvh8[:k=v,...]
+  std::string kernel;             // empty: the fastest this CPU runs for the layout's width
 };
 
 struct MeasureSpec {
@@ -72,6 +74,7 @@ struct BuildOptions {
   std::string json_out;
   std::string refit_to;
   bool embree_native = false;  // also time Embree's native builds (MEDIUM and HIGH)
+  std::string layout = "bvh2";  // also collapse the tree to this layout and report it
   bool quiet = false;
 };
 
@@ -88,6 +91,8 @@ struct EvalCliOptions {
   std::string debug_out;
   uint32_t exact_rays = kDefaultExactSample;
   std::string camera = "framed";  // parsed by parse_camera (traversal/rays.hpp)
+  std::string layout = "bvh2";
+  std::string kernel;             // empty: the fastest this CPU runs
   bool quiet = false;
 };
 

@@ -109,7 +109,7 @@ EmbreeNativeEval embree_native_build(const Scene& scene, EmbreeQuality quality, 
 }
 
 EvalResult evaluate(const Scene& scene, const Tree& tree, const std::vector<std::string>& ray_sets,
-                    const EvalOptions& opt) {
+                    const EvalOptions& opt, const RayTracer* tracer) {
   std::set<std::string> seen;
   bool need_oracle = opt.embree_native || scene.included_count() > opt.brute_force_max;
   for (const auto& n : ray_sets) {
@@ -126,7 +126,9 @@ EvalResult evaluate(const Scene& scene, const Tree& tree, const std::vector<std:
   std::unique_ptr<EmbreeScene> oracle;
   if (need_oracle) exec.run([&] { oracle = std::make_unique<EmbreeScene>(scene, EmbreeQuality::Medium); });
   std::vector<RaySet> sets = make_ray_sets(scene, ray_sets, opt.rays, oracle.get());
-  const Traverser trav(tree, scene);
+  std::unique_ptr<Traverser> binary;
+  if (!tracer) binary = std::make_unique<Traverser>(tree, scene);
+  const RayTracer& trav = tracer ? *tracer : *binary;
   const Aabb bounds = scene.bounds();
   if (!bounds.is_empty()) res.camera = make_camera(bounds, opt.rays);
   // The oracle answered a refused primary ray as a miss, so no secondary ray starts there.
@@ -144,13 +146,16 @@ EvalResult evaluate(const Scene& scene, const Tree& tree, const std::vector<std:
     std::vector<Hit> hits(s.rays.size());
     std::vector<RayCounters> counters(s.rays.size());
     trav.trace_counted(s.rays, s.query, hits, counters, exec);
-    std::vector<uint32_t> nt(counters.size()), tt(counters.size());
+    std::vector<uint32_t> nt(counters.size()), tt(counters.size()), nv(counters.size());
     for (size_t i = 0; i < counters.size(); ++i) {
       nt[i] = counters[i].node_tests;
       tt[i] = counters[i].tri_tests;
+      nv[i] = counters[i].node_visits;
     }
     r.node_tests = summarize(std::move(nt));
     r.tri_tests = summarize(std::move(tt));
+    r.node_visits = summarize(std::move(nv));
+    r.kernel = trav.kernel();
     r.hits = count_hits(hits);
     if (r.count > 0) r.hit_fraction = double(r.hits) / double(r.count);
     Agreement a = agree_with_reference(scene, s.rays, s.query, hits, exec, oracle.get(), opt.brute_force_max);

@@ -65,7 +65,8 @@ struct RaySetEval {
   std::string name;
   Query query = Query::ClosestHit;
   uint64_t count = 0;
-  CountSummary node_tests, tri_tests;
+  CountSummary node_tests, tri_tests, node_visits;
+  std::string kernel;                        // the traversal kernel that ran (scalar, sse4, avx2, avx512)
   uint64_t hits = 0;
   std::optional<double> hit_fraction;        // hits / count; none for a set of no rays
   double agree_with_reference = 1.0;         // ties count as agreement
@@ -126,8 +127,10 @@ struct EvalResult {
 EmbreeNativeEval embree_native_build(const Scene& scene, EmbreeQuality quality, Executor& exec, uint32_t runs);
 
 // Throws InputError on an unknown ray-set name (listing the valid ones) or a repeated
-// one, InternalError on a tree that does not fit the scene.
+// one, InternalError on a tree that does not fit the scene. `tracer`, when given, is
+// what the rays are counted and timed with (a wide layout of `tree`,
+// traversal/traverse_wide.hpp); else the binary kernel on `tree`.
 EvalResult evaluate(const Scene& scene, const Tree& tree, const std::vector<std::string>& ray_sets,
-                    const EvalOptions& options = {});
+                    const EvalOptions& options = {}, const RayTracer* tracer = nullptr);
 
 }  // namespace bvhlab

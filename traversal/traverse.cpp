@@ -84,7 +84,10 @@ Hit Traverser::trace_one(const Ray& ray, RayCounters* c, StackEntry* stack) cons
       const float cull = best.t * kCullSlack;
       const bool hl = intersect_box(rp, nodes_[l].bounds, cull, tl);
       const bool hr = intersect_box(rp, nodes_[r].bounds, cull, tr);
-      if constexpr (Count) c->node_tests += 2;
+      if constexpr (Count) {
+        c->node_tests += 2;
+        ++c->node_visits;
+      }
       if (hl && hr) {
         // Near child first; ties go left, which only affects the order, not the answer.
         if (tl <= tr) { stack[sp++] = {r, tr}; ni = l; }

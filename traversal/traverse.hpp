@@ -24,6 +24,7 @@
 
 #include <cstdint>
 #include <span>
+#include <string>
 #include <vector>
 
 #include "core/executor.hpp"
@@ -34,13 +35,32 @@
 namespace bvhlab {
 
 struct RayCounters {
-  uint32_t node_tests = 0;  // ray-box tests
-  uint32_t tri_tests = 0;   // ray-triangle tests
+  uint32_t node_tests = 0;   // ray-box tests
+  uint32_t tri_tests = 0;    // ray-triangle tests
+  uint32_t node_visits = 0;  // inner nodes entered (binary: the nodes whose two child boxes were tested)
 };
 
 enum class Query { ClosestHit, AnyHit };
 
-class Traverser {
+// What evaluate() traces with: the binary kernel below or a wide one
+// (traversal/traverse_wide.hpp). Batches; hits.size() (and counters.size()) must equal
+// rays.size().
+class RayTracer {
+ public:
+  virtual ~RayTracer() = default;
+  // Timing kernel on the calling thread only.
+  virtual void trace(std::span<const Ray> rays, Query q, std::span<Hit> hits) const = 0;
+  // Timing kernel, parallel over rays in `exec`'s arena.
+  virtual void trace_parallel(std::span<const Ray> rays, Query q, std::span<Hit> hits, Executor& exec) const = 0;
+  // Counting kernel, parallel over rays (counts are per ray, so the result does not
+  // depend on the thread count); counters are overwritten.
+  virtual void trace_counted(std::span<const Ray> rays, Query q, std::span<Hit> hits,
+                             std::span<RayCounters> counters, Executor& exec) const = 0;
+  // The kernel's name in results: scalar, sse4, avx2, avx512.
+  virtual std::string kernel() const = 0;
+};
+
+class Traverser final : public RayTracer {
  public:
   // Keeps a reference to `tree` (nodes) and copies the referenced triangles in
   // reference order, so leaves read consecutive memory. `tree` must outlive this.
@@ -54,15 +74,11 @@ class Traverser {
   Hit closest_hit(const Ray& ray, RayCounters& c) const;
   Hit any_hit(const Ray& ray, RayCounters& c) const;
 
-  // Batches; hits.size() (and counters.size()) must equal rays.size().
-  // Timing kernel on the calling thread only.
-  void trace(std::span<const Ray> rays, Query q, std::span<Hit> hits) const;
-  // Timing kernel, parallel over rays in `exec`'s arena.
-  void trace_parallel(std::span<const Ray> rays, Query q, std::span<Hit> hits, Executor& exec) const;
-  // Counting kernel, parallel over rays (counts are per ray, so the result does not
-  // depend on the thread count); counters are overwritten.
+  void trace(std::span<const Ray> rays, Query q, std::span<Hit> hits) const override;
+  void trace_parallel(std::span<const Ray> rays, Query q, std::span<Hit> hits, Executor& exec) const override;
   void trace_counted(std::span<const Ray> rays, Query q, std::span<Hit> hits,
-                     std::span<RayCounters> counters, Executor& exec) const;
+                     std::span<RayCounters> counters, Executor& exec) const override;
+  std::string kernel() const override { return "scalar"; }
 
   uint32_t max_depth() const { return max_depth_; }
 

@@ -20,6 +20,8 @@ void add_build(Commands& c) {
   a->add_option("--refit-to", o->refit_to, "scene the refit pass moves the tree to");
   a->add_flag("--embree-native", o->embree_native,
               "also time Embree's own scene build (rtcCommitScene, MEDIUM and HIGH), as many runs: embree_native");
+  a->add_option("--layout", o->layout,
+                 "also collapse the tree to a layout and report it: bvh2 (default), bvh4, bvh8[:collapse=sah|greedy,...]");
   add_quiet(a, o->quiet);
   cmd.run = [o] {
     check_output_file(o->tree_out, "--tree", false);

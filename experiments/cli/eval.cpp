@@ -29,6 +29,11 @@ void add_eval(Commands& c) {
                 "rays per set checked against the exact (CGAL) closest hit, evenly strided; 0: none (default " +
                     std::to_string(kDefaultExactSample) + ")")
       ->check(CLI::Range(0u, 1u << 24));
+  a->add_option("--layout", o->layout,
+                 "what the rays traverse: bvh2 (the tree as stored; default), bvh4, bvh8[:collapse=sah|greedy,"
+                 "max_leaf_size=N,ct=X,ci=Y] (docs/layouts.md)");
+  a->add_option("--kernel", o->kernel,
+                "traversal kernel: auto (default: the fastest this CPU runs), scalar, sse4, avx2, avx512");
   add_quiet(a, o->quiet);
   cmd.run = [o] {
     check_output_file(o->json_out, "--json");

@@ -1,0 +1,114 @@
+// The wide-tree traversal loop (traversal/traverse_wide.hpp), shared by every kernel;
+// only the test of one ray against a node's W child boxes differs between them.
+//
+// Include this after the ISA's `#pragma GCC target` and instantiate it with a BoxTest
+// type of the including file's anonymous namespace: the instantiations then have
+// internal linkage, so the linker can never hand an AVX2 copy of the loop to a CPU
+// without AVX2. It calls no library templates for the same reason; the triangle test
+// (traversal/intersect.hpp) is included before the pragma, so its out-of-line copy,
+// where one is made, is the portable one.
+//
+// BoxTest::test(node, ray, cull, tnear) returns the bit mask of the children whose box
+// the ray enters within [tmin, cull] and writes their entry distances to tnear[0..W),
+// with the arithmetic of intersect_box.
+// No include guard needed: each ISA file includes it once, in its own namespace scope.
+
+namespace {
+
+struct WideStackEntry {
+  uint32_t child;  // node index, or first triangle of a leaf
+  uint32_t count;  // 0: a node; else a leaf of that many triangles
+  float tnear;
+};
+
+template <int W, class BoxTest, bool Count, bool AnyHit>
+inline bvhlab::Hit wide_trace_one(const bvhlab::WideView<W>& v, const BoxTest& box, const bvhlab::Ray& ray,
+                                  bvhlab::RayCounters* c, WideStackEntry* stack) {
+  using namespace bvhlab;
+  Hit best;
+  if (v.node_count == 0) return best;
+  const RayPrecomp rp(ray);
+  const typename BoxTest::RayState rs(rp);
+  best.t = ray.tmax;  // doubles as the culling distance; a miss ends with t = +inf
+  uint32_t sp = 0;
+  uint32_t cur_child = 0, cur_count = 0;  // the root node
+  for (;;) {
+    if (cur_count != 0) {
+      const uint32_t end = cur_child + cur_count;
+      for (uint32_t k = cur_child; k < end; ++k) {
+        if constexpr (Count) ++c->tri_tests;
+        float t, u, w;
+        if (intersect_triangle(rp, v.tris[k], best.t, t, u, w) && closer(t, v.ids[k], best)) {
+          best = Hit{v.ids[k], t, u, w};
+          if constexpr (AnyHit) return best;
+        }
+      }
+    } else {
+      const WideNode<W>& n = v.nodes[cur_child];
+      alignas(64) float tn[W];
+      uint32_t mask = box.test(n, rs, best.t * kCullSlack, tn);
+      if constexpr (Count) {
+        ++c->node_visits;
+        for (int s = 0; s < W; ++s) c->node_tests += n.empty(s) ? 0u : 1u;
+      }
+      if (mask != 0) {
+        // The hit children, nearest first (equal distances keep slot order).
+        uint32_t order[W];
+        int k = 0;
+        while (mask) {
+          const int s = __builtin_ctz(mask);
+          mask &= mask - 1;
+          int j = k++;
+          while (j > 0 && tn[order[j - 1]] > tn[s]) {
+            order[j] = order[j - 1];
+            --j;
+          }
+          order[j] = uint32_t(s);
+        }
+        for (int j = k - 1; j > 0; --j) stack[sp++] = {n.child[order[j]], n.count[order[j]], tn[order[j]]};
+        cur_child = n.child[order[0]];
+        cur_count = n.count[order[0]];
+        continue;
+      }
+    }
+    // The next deferred child that can still hold a closer (or equally close,
+    // smaller-index) hit; the slack keeps equal-t ties tree-independent (intersect.hpp).
+    for (;;) {
+      if (sp == 0) {
+        if (!best.hit()) best.t = __builtin_inff();
+        return best;
+      }
+      --sp;
+      if (stack[sp].tnear <= best.t * kCullSlack) break;
+    }
+    cur_child = stack[sp].child;
+    cur_count = stack[sp].count;
+  }
+}
+
+// The batch entry every kernel exports: rays[0..n) with one stack for the batch.
+template <int W, class BoxTest>
+inline void wide_trace_batch(const bvhlab::WideView<W>& v, const bvhlab::Ray* rays, size_t n, bvhlab::Query q,
+                             bvhlab::Hit* hits, bvhlab::RayCounters* counters) {
+  using namespace bvhlab;
+  const BoxTest box;
+  constexpr uint32_t kInline = 512;
+  WideStackEntry inline_stack[kInline];
+  WideStackEntry* stack = inline_stack;
+  WideStackEntry* heap = nullptr;
+  if (v.stack_size > kInline) stack = heap = new WideStackEntry[v.stack_size];
+  const bool any = q == Query::AnyHit;
+  for (size_t i = 0; i < n; ++i) {
+    if (counters) {
+      counters[i] = {};
+      hits[i] = any ? wide_trace_one<W, BoxTest, true, true>(v, box, rays[i], &counters[i], stack)
+                    : wide_trace_one<W, BoxTest, true, false>(v, box, rays[i], &counters[i], stack);
+    } else {
+      hits[i] = any ? wide_trace_one<W, BoxTest, false, true>(v, box, rays[i], nullptr, stack)
+                    : wide_trace_one<W, BoxTest, false, false>(v, box, rays[i], nullptr, stack);
+    }
+  }
+  delete[] heap;
+}
+
+}  // namespace
