@@ -236,7 +236,7 @@ std::string Layout::text() const {
   const char* sep = ":";
   for (auto& [k, v] : resolved.items()) {
     if (k == "name" || k == "width") continue;
-    s += sep + k + "=" + (v.is_string() ? v.get<std::string>() : v.dump());
+    s += sep + k + "=" + (v.is_string() ? v.get<std::string>() : format_number(v.get<double>()));
     sep = ",";
   }
   return s;

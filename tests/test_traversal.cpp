@@ -27,6 +27,7 @@
 
 using namespace bvhlab;
 using bvhlab::test::bounds_of;
+using bvhlab::test::grid_scene;
 using bvhlab::test::included_ids;
 using bvhlab::test::median_tree;
 using bvhlab::test::scene_of;
@@ -137,24 +138,6 @@ void require_same_as_brute_force(const Scene& s, const Tree& t, const std::vecto
     }
     REQUIRE(trav.any_hit(rays[i]).hit() == ref.hit());
   }
-}
-
-// A grid of n x n unit quads on z = 0, scaled by `scale` and moved by `offset`, each
-// quad split along alternating diagonals.
-Scene grid_scene(int n, float scale, Vec3 offset) {
-  std::vector<Triangle> tris;
-  auto p = [&](int i, int j) { return Vec3{float(i) * scale, float(j) * scale, 0.f} + offset; };
-  for (int j = 0; j < n; ++j)
-    for (int i = 0; i < n; ++i) {
-      if ((i + j) % 2) {
-        tris.push_back({p(i, j), p(i + 1, j), p(i + 1, j + 1)});
-        tris.push_back({p(i, j), p(i + 1, j + 1), p(i, j + 1)});
-      } else {
-        tris.push_back({p(i, j), p(i + 1, j), p(i, j + 1)});
-        tris.push_back({p(i + 1, j), p(i + 1, j + 1), p(i, j + 1)});
-      }
-    }
-  return scene_of(tris);
 }
 
 }  // namespace
