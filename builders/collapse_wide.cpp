@@ -14,6 +14,8 @@
 #include <utility>
 
 #include "core/error.hpp"
+#include "core/parallel.hpp"
+#include "builders/detail/huge_pages.hpp"
 
 namespace bvhlab {
 
@@ -37,79 +39,117 @@ uint32_t width_of(const std::string& name) {
   return 0;
 }
 
-// Emits the wide tree top-down from the slots each binary node resolves to; `slots_of`
-// gives, for a binary inner node that becomes a wide node, the binary nodes of its
-// children in order (each a leaf or another wide node, as `is_leaf_slot` says).
+// References below each binary node (duplicates of spatial splits counted).
+detail::HugeBuffer<uint32_t> subtree_refs(const Tree& tree) {
+  detail::HugeBuffer<uint32_t> refs = detail::huge_buffer<uint32_t>(tree.nodes.size());
+  for (size_t k = tree.nodes.size(); k-- > 0;) {  // children above parents: bottom-up
+    const Node& n = tree.nodes[k];
+    refs[k] = n.is_leaf() ? n.count : refs[n.first] + refs[n.first + 1];
+  }
+  return refs;
+}
+
+// Emits the wide tree from the slots each binary node resolves to; `slots_of` gives,
+// for a binary inner node that becomes a wide node, the binary nodes of its children in
+// order (each a leaf or another wide node, as `is_leaf_slot` says). Two passes: a serial
+// walk plans every node (its slots, where each child node and leaf range goes, depth
+// first, first slot first), then the nodes and triangle indices are written in
+// parallel, each to its planned place, so the bytes do not depend on the threads.
 template <int W, class SlotsOf, class IsLeafSlot>
-WideTree<W> emit(const Tree& tree, SlotsOf&& slots_of, IsLeafSlot&& is_leaf_slot) {
+WideTree<W> emit(const Tree& tree, SlotsOf&& slots_of, IsLeafSlot&& is_leaf_slot, Executor& exec) {
   WideTree<W> out;
   if (tree.nodes.empty()) return out;
   out.bounds = tree.nodes[0].bounds;
-  out.refs.reserve(tree.refs.size());
-  // Appends every reference under binary node b, left to right.
-  std::vector<uint32_t> walk;
-  auto gather = [&](uint32_t b) {
-    walk.assign(1, b);
-    while (!walk.empty()) {
-      const Node& n = tree.nodes[walk.back()];
-      walk.pop_back();
-      if (n.is_leaf()) {
-        out.refs.insert(out.refs.end(), tree.refs.begin() + n.first, tree.refs.begin() + n.first + n.count);
-      } else {
-        walk.push_back(n.first + 1);
-        walk.push_back(n.first);
-      }
-    }
-  };
-  struct Todo {
-    uint32_t wide;
+  const detail::HugeBuffer<uint32_t> below = subtree_refs(tree);
+  struct Slot {
     uint32_t binary;
+    uint32_t target;  // child node index, or the leaf's first triangle slot
+    bool leaf;
   };
-  std::vector<Todo> todo;
-  out.nodes.emplace_back();
-  out.nodes[0].clear();
-  if (is_leaf_slot(0u)) {  // a root leaf: a wide root with that one leaf
-    out.nodes[0].set_box(0, tree.nodes[0].bounds);
-    out.nodes[0].child[0] = 0;
-    gather(0);
-    out.nodes[0].count[0] = uint32_t(out.refs.size());
-    return out;
-  }
-  todo.push_back({0, 0});
-  std::vector<uint32_t> slots;
-  while (!todo.empty()) {
-    const Todo t = todo.back();
-    todo.pop_back();
-    slots.clear();
-    slots_of(t.binary, slots);
-    BVHLAB_CHECK_LE(slots.size(), size_t(W));
-    std::vector<Todo> children;
-    for (size_t s = 0; s < slots.size(); ++s) {
-      const uint32_t b = slots[s];
-      WideNode<W>& wn = out.nodes[t.wide];
-      wn.set_box(int(s), tree.nodes[b].bounds);
-      if (is_leaf_slot(b)) {
-        const size_t first = out.refs.size();
-        gather(b);
-        wn.child[s] = uint32_t(first);
-        wn.count[s] = uint32_t(out.refs.size() - first);
-      } else {
-        const uint32_t idx = uint32_t(out.nodes.size());
-        out.nodes.emplace_back();
-        out.nodes.back().clear();
-        out.nodes[t.wide].child[s] = idx;
-        out.nodes[t.wide].count[s] = 0;
-        children.push_back({idx, b});
+  // W per wide node; a wide node comes from a binary inner node (or the root leaf), so
+  // there are at most inner + 1 of them. Fresh memory is touched only as far as used
+  // (builders/detail/huge_pages.hpp: first-touch faults cost ~20 us each here).
+  const size_t max_nodes = tree.nodes.size() / 2 + 1;
+  detail::HugeBuffer<Slot> plan = detail::huge_buffer<Slot>(max_nodes * W);
+  size_t n_nodes = 1;
+  auto new_node = [&] {
+    for (int s = 0; s < W; ++s) plan[n_nodes * W + size_t(s)] = {kEmptySlot, 0, false};
+    return uint32_t(n_nodes++);
+  };
+  for (int s = 0; s < W; ++s) plan[size_t(s)] = {kEmptySlot, 0, false};
+  uint32_t next_ref = 0;
+  auto plan_leaf = [&](Slot& sl, uint32_t b) {
+    sl = {b, next_ref, true};
+    next_ref += below[b];
+  };
+  std::vector<uint32_t> stack, slots;
+  if (is_leaf_slot(0u)) {
+    plan_leaf(plan[0], 0);  // a root leaf: a wide root with that one leaf
+  } else {
+    stack.push_back(0);  // wide node 0 is binary node 0
+    std::vector<uint32_t> binary_of{0};
+    while (!stack.empty()) {
+      const uint32_t wide = stack.back();
+      stack.pop_back();
+      slots.clear();
+      slots_of(binary_of[wide], slots);
+      BVHLAB_CHECK_LE(slots.size(), size_t(W));
+      const size_t first_child = stack.size();
+      for (size_t s = 0; s < slots.size(); ++s) {
+        Slot& sl = plan[size_t(wide) * W + s];
+        if (is_leaf_slot(slots[s])) {
+          plan_leaf(sl, slots[s]);
+        } else {
+          const uint32_t idx = new_node();
+          binary_of.push_back(slots[s]);
+          plan[size_t(wide) * W + s] = {slots[s], idx, false};
+          stack.push_back(idx);
+        }
       }
+      std::reverse(stack.begin() + std::ptrdiff_t(first_child), stack.end());  // first slot first
     }
-    // Depth first, first slot first.
-    for (auto it = children.rbegin(); it != children.rend(); ++it) todo.push_back(*it);
   }
+  BVHLAB_CHECK_LE(n_nodes, max_nodes);
+  detail::reserve_huge(out.nodes, n_nodes);
+  out.nodes.resize(n_nodes);
+  detail::reserve_huge(out.refs, next_ref);
+  out.refs.resize(next_ref);
+  exec.run([&] {
+    par::for_range<size_t>(0, n_nodes, par::kGrainHeavy, [&](const par::Range<size_t>& r) {
+      std::vector<uint32_t> walk;
+      for (size_t i = r.begin(); i != r.end(); ++i) {
+        WideNode<W>& wn = out.nodes[i];
+        wn.clear();
+        for (int s = 0; s < W; ++s) {
+          const Slot& sl = plan[i * W + size_t(s)];
+          if (sl.binary == kEmptySlot) continue;
+          wn.set_box(s, tree.nodes[sl.binary].bounds);
+          wn.child[s] = sl.target;
+          if (!sl.leaf) continue;
+          wn.count[s] = below[sl.binary];
+          // The references under the merged subtree, left to right.
+          uint32_t at = sl.target;
+          walk.assign(1, sl.binary);
+          while (!walk.empty()) {
+            const Node& n = tree.nodes[walk.back()];
+            walk.pop_back();
+            if (n.is_leaf()) {
+              std::copy(tree.refs.begin() + n.first, tree.refs.begin() + n.first + n.count, out.refs.begin() + at);
+              at += n.count;
+            } else {
+              walk.push_back(n.first + 1);
+              walk.push_back(n.first);
+            }
+          }
+        }
+      }
+    });
+  });
   return out;
 }
 
 template <int W>
-WideTree<W> collapse_greedy(const Tree& tree) {
+WideTree<W> collapse_greedy(const Tree& tree, Executor& exec) {
   auto slots_of = [&](uint32_t b, std::vector<uint32_t>& slots) {
     const Node& n = tree.nodes[b];
     slots.push_back(n.first);
@@ -130,7 +170,7 @@ WideTree<W> collapse_greedy(const Tree& tree) {
       slots.insert(slots.begin() + std::ptrdiff_t(best) + 1, tree.nodes[open].first + 1);
     }
   };
-  return emit<W>(tree, slots_of, [&](uint32_t b) { return tree.nodes[b].is_leaf(); });
+  return emit<W>(tree, slots_of, [&](uint32_t b) { return tree.nodes[b].is_leaf(); }, exec);
 }
 
 // Ylitie et al. 2017, eq. 1-3, with i the number of wide-tree roots binary node n may
@@ -138,14 +178,15 @@ WideTree<W> collapse_greedy(const Tree& tree) {
 // cost(n, i-1), best split of i roots between n's two children). Areas unnormalized:
 // the argmins are the same as with root-normalized ones.
 template <int W>
-WideTree<W> collapse_sah(const Tree& tree, const LayoutConfig& cfg) {
+WideTree<W> collapse_sah(const Tree& tree, const LayoutConfig& cfg, Executor& exec) {
   const size_t n_nodes = tree.nodes.size();
   constexpr double kInf = std::numeric_limits<double>::infinity();
-  std::vector<double> cost(n_nodes * W);
-  std::vector<uint8_t> split(n_nodes * W, 0);  // [n*W + i-1], i >= 2: roots given to the left child; 0: as i-1
-  std::vector<uint8_t> node_split(n_nodes, 0);  // the wide node made from n: W roots, this many to the left
-  std::vector<uint8_t> leaf(n_nodes, 0);        // cost(n, 1) is the leaf
-  std::vector<uint64_t> refs(n_nodes, 0);
+  // Every entry is written before it is read (children first), so none is filled.
+  detail::HugeBuffer<double> cost = detail::huge_buffer<double>(n_nodes * W);
+  detail::HugeBuffer<uint8_t> split = detail::huge_buffer<uint8_t>(n_nodes * W);  // [n*W + i-1], i >= 2: roots to the left child; 0: as i-1
+  detail::HugeBuffer<uint8_t> node_split = detail::huge_buffer<uint8_t>(n_nodes);  // a wide node from n: W roots, this many left
+  detail::HugeBuffer<uint8_t> leaf = detail::huge_buffer<uint8_t>(n_nodes);        // cost(n, 1) is the leaf
+  detail::HugeBuffer<uint64_t> refs = detail::huge_buffer<uint64_t>(n_nodes);
   double dist[W + 1];
   uint8_t arg[W + 1];
   // A child's index is above its parent's (docs/tree-format.md), so a reverse sweep is
@@ -157,6 +198,7 @@ WideTree<W> collapse_sah(const Tree& tree, const LayoutConfig& cfg) {
     if (n.is_leaf()) {
       refs[k] = n.count;
       leaf[k] = 1;
+      node_split[k] = 0;
       for (int i = 0; i < W; ++i) c[i] = double(cfg.ci) * area * n.count;
       continue;
     }
@@ -178,12 +220,9 @@ WideTree<W> collapse_sah(const Tree& tree, const LayoutConfig& cfg) {
     node_split[k] = arg[W];
     c[0] = std::min(as_leaf, as_node);
     for (int i = 2; i <= W; ++i) {
-      if (dist[i] < c[i - 2]) {
-        c[i - 1] = dist[i];
-        split[k * W + i - 1] = arg[i];
-      } else {
-        c[i - 1] = c[i - 2];
-      }
+      const bool better = dist[i] < c[i - 2];
+      c[i - 1] = better ? dist[i] : c[i - 2];
+      split[k * W + i - 1] = better ? arg[i] : 0;
     }
   }
   // The roots that binary node b gives when it may give at most i of them.
@@ -205,7 +244,7 @@ WideTree<W> collapse_sah(const Tree& tree, const LayoutConfig& cfg) {
     roots(roots, n.first, j, slots);
     roots(roots, n.first + 1, W - j, slots);
   };
-  return emit<W>(tree, slots_of, [&](uint32_t b) { return leaf[b] != 0; });
+  return emit<W>(tree, slots_of, [&](uint32_t b) { return leaf[b] != 0; }, exec);
 }
 
 }  // namespace
@@ -254,16 +293,24 @@ const std::vector<LayoutInfo>& layout_infos() {
 }
 
 template <int W>
+WideTree<W> collapse_wide(const Tree& tree, const LayoutConfig& cfg, Executor& exec) {
+  return cfg.collapse == Collapse::Greedy ? collapse_greedy<W>(tree, exec) : collapse_sah<W>(tree, cfg, exec);
+}
+template WideTree<4> collapse_wide<4>(const Tree&, const LayoutConfig&, Executor&);
+template WideTree<8> collapse_wide<8>(const Tree&, const LayoutConfig&, Executor&);
+
+template <int W>
 WideTree<W> collapse_wide(const Tree& tree, const LayoutConfig& cfg) {
-  return cfg.collapse == Collapse::Greedy ? collapse_greedy<W>(tree) : collapse_sah<W>(tree, cfg);
+  Executor exec(1);
+  return collapse_wide<W>(tree, cfg, exec);
 }
 template WideTree<4> collapse_wide<4>(const Tree&, const LayoutConfig&);
 template WideTree<8> collapse_wide<8>(const Tree&, const LayoutConfig&);
 
-AnyWideTree collapse_any(const Tree& tree, const LayoutConfig& cfg) {
-  if (cfg.width == 4) return collapse_wide<4>(tree, cfg);
+AnyWideTree collapse_any(const Tree& tree, const LayoutConfig& cfg, Executor& exec) {
+  if (cfg.width == 4) return collapse_wide<4>(tree, cfg, exec);
   BVHLAB_CHECK_EQ(cfg.width, 8u);
-  return collapse_wide<8>(tree, cfg);
+  return collapse_wide<8>(tree, cfg, exec);
 }
 
 }  // namespace bvhlab

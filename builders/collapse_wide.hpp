@@ -16,6 +16,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "core/executor.hpp"
 #include "core/params.hpp"
 #include "core/tree.hpp"
 #include "core/wide_tree.hpp"
@@ -49,12 +50,15 @@ struct LayoutInfo {
 const std::vector<LayoutInfo>& layout_infos();
 
 // The typed API: the collapse of `tree` (any builder's, spatial splits included) to
-// width W. Serial and deterministic: the same tree gives the same wide tree, bytes and
-// all. An empty tree gives an empty wide tree.
+// width W. Deterministic: the same tree gives the same wide tree, bytes and all, at any
+// thread count (the plan is a serial walk; only writing the planned nodes is parallel).
+// An empty tree gives an empty wide tree. Without an executor: one thread.
+template <int W>
+WideTree<W> collapse_wide(const Tree& tree, const LayoutConfig& cfg, Executor& exec);
 template <int W>
 WideTree<W> collapse_wide(const Tree& tree, const LayoutConfig& cfg);
 
 using AnyWideTree = std::variant<WideTree<4>, WideTree<8>>;
-AnyWideTree collapse_any(const Tree& tree, const LayoutConfig& cfg);  // cfg.width 4 or 8
+AnyWideTree collapse_any(const Tree& tree, const LayoutConfig& cfg, Executor& exec);  // cfg.width 4 or 8
 
 }  // namespace bvhlab

@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "core/geometry.hpp"
+#include "core/tree.hpp"
 
 namespace bvhlab {
 
@@ -59,7 +60,9 @@ inline const char* to_string(Collapse c) { return c == Collapse::Greedy ? "greed
 template <int W>
 struct WideTree {
   static constexpr int kWidth = W;
-  std::vector<WideNode<W>> nodes;  // nodes[0] is the root; a child's index is above its parent's
+  // nodes[0] is the root; a child's index is above its parent's. Written once each by
+  // the collapse, so not filled on allocation (core/tree.hpp, NoFillAllocator).
+  std::vector<WideNode<W>, NoFillAllocator<WideNode<W>>> nodes;
   std::vector<uint32_t> refs;      // scene triangle index of each triangle slot, leaf by leaf
   Aabb bounds;                     // the root's box (the binary root's)
 };

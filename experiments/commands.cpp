@@ -195,7 +195,8 @@ struct LayoutTracer {
   std::unique_ptr<RayTracer> tracer;
 };
 
-LayoutTracer make_layout(Json& j, const Scene& scene, const Tree& tree, const EvalSpec& spec, float ct, float ci) {
+LayoutTracer make_layout(Json& j, const Scene& scene, const Tree& tree, const EvalSpec& spec, unsigned threads, float ct,
+                         float ci) {
   const Layout l = Layout::parse(spec.layout);
   LayoutTracer out;
   if (l.config.width == 2) {
@@ -205,8 +206,9 @@ LayoutTracer make_layout(Json& j, const Scene& scene, const Tree& tree, const Ev
     return out;
   }
   const Kernel k = pick_kernel(int(l.config.width), spec.kernel);
+  Executor exec(threads);
   const auto t0 = std::chrono::steady_clock::now();
-  AnyWideTree wide = collapse_any(tree, l.config);
+  AnyWideTree wide = collapse_any(tree, l.config, exec);
   const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   std::visit(
       [&](auto& w) {
@@ -231,10 +233,10 @@ void add_evaluation(Json& j, const Scene& scene, const Tree& tree, const EvalSpe
     j["epo"] = {{"cost", e.cost}, {"inner", e.inner}, {"leaf", e.leaf}, {"ct", e.ct}, {"ci", e.ci}, {"time_ms", ms}};
   }
   if (spec.rays.empty()) {
-    if (spec.layout != "bvh2") make_layout(j, scene, tree, spec, ct, ci);  // the layout block alone
+    if (spec.layout != "bvh2") make_layout(j, scene, tree, spec, threads, ct, ci);  // the layout block alone
     return;
   }
-  const LayoutTracer lt = make_layout(j, scene, tree, spec, ct, ci);
+  const LayoutTracer lt = make_layout(j, scene, tree, spec, threads, ct, ci);
   EvalOptions eo;
   eo.rays.width = eo.rays.height = spec.width;
   eo.rays.camera = spec.camera;

@@ -233,6 +233,10 @@ TEST_CASE("collapse: deterministic bytes, SAH collapse never above greedy's wide
     const WideTree<8> a = collapse_wide<8>(t, Layout::parse("bvh8:collapse=sah").config);
     const WideTree<8> a2 = collapse_wide<8>(t, Layout::parse("bvh8:collapse=sah").config);
     CHECK(bytes_of(a) == bytes_of(a2));
+    Executor one(1), two(2);
+    CHECK(bytes_of(collapse_wide<8>(t, Layout::parse("bvh8").config, two)) == bytes_of(a));
+    CHECK(bytes_of(collapse_wide<4>(t, Layout::parse("bvh4:collapse=greedy").config, one)) ==
+          bytes_of(collapse_wide<4>(t, Layout::parse("bvh4:collapse=greedy").config, two)));
     const LayoutStats sg = wide_stats(g), sa = wide_stats(a);
     CHECK(sa.sah.cost <= sg.sah.cost * (1 + 1e-12));
     CHECK(sa.nodes < t.nodes.size() / 4);
