@@ -44,7 +44,22 @@ std::mutex& openmesh_mutex() {
 // ---------------------------------------------------------------------------------
 // OpenMesh importer that keeps a soup.
 
-class SoupImporter final : public OpenMesh::IO::BaseImporter {
+// BaseImporter declares the colour and status setters once per handle kind (vertex,
+// edge, face), all pure; a soup ignores them, so one layer per kind says so once.
+template <class Base, class Handle>
+class IgnoreColorAndStatus : public Base {
+ public:
+  void set_color(Handle, const OpenMesh::Vec3uc&) override {}
+  void set_color(Handle, const OpenMesh::Vec4uc&) override {}
+  void set_color(Handle, const OpenMesh::Vec3f&) override {}
+  void set_color(Handle, const OpenMesh::Vec4f&) override {}
+  void set_status(Handle, const OpenMesh::Attributes::StatusInfo&) override {}
+};
+using SoupImporterBase = IgnoreColorAndStatus<
+    IgnoreColorAndStatus<IgnoreColorAndStatus<OpenMesh::IO::BaseImporter, OpenMesh::VertexHandle>, OpenMesh::EdgeHandle>,
+    OpenMesh::FaceHandle>;
+
+class SoupImporter final : public SoupImporterBase {
  public:
   using VH = OpenMesh::VertexHandle;
   using FH = OpenMesh::FaceHandle;
@@ -83,12 +98,7 @@ class SoupImporter final : public OpenMesh::IO::BaseImporter {
   void set_halfedge(VH, HH) override {}
   void set_normal(VH, const OpenMesh::Vec3f&) override {}
   void set_normal(VH, const OpenMesh::Vec3d&) override {}
-  void set_color(VH, const OpenMesh::Vec3uc&) override {}
-  void set_color(VH, const OpenMesh::Vec4uc&) override {}
-  void set_color(VH, const OpenMesh::Vec3f&) override {}
-  void set_color(VH, const OpenMesh::Vec4f&) override {}
   void set_texcoord(VH, const OpenMesh::Vec2f&) override {}
-  void set_status(VH, const OpenMesh::Attributes::StatusInfo&) override {}
   void set_next(HH, HH) override {}
   void set_face(HH, FH) override {}
   void request_face_texcoords2D() override {}
@@ -96,18 +106,8 @@ class SoupImporter final : public OpenMesh::IO::BaseImporter {
   void set_texcoord(VH, const OpenMesh::Vec3f&) override {}
   void set_texcoord(HH, const OpenMesh::Vec3f&) override {}
   void set_status(HH, const OpenMesh::Attributes::StatusInfo&) override {}
-  void set_color(OpenMesh::EdgeHandle, const OpenMesh::Vec3uc&) override {}
-  void set_color(OpenMesh::EdgeHandle, const OpenMesh::Vec4uc&) override {}
-  void set_color(OpenMesh::EdgeHandle, const OpenMesh::Vec3f&) override {}
-  void set_color(OpenMesh::EdgeHandle, const OpenMesh::Vec4f&) override {}
-  void set_status(OpenMesh::EdgeHandle, const OpenMesh::Attributes::StatusInfo&) override {}
   void set_normal(FH, const OpenMesh::Vec3f&) override {}
   void set_normal(FH, const OpenMesh::Vec3d&) override {}
-  void set_color(FH, const OpenMesh::Vec3uc&) override {}
-  void set_color(FH, const OpenMesh::Vec4uc&) override {}
-  void set_color(FH, const OpenMesh::Vec3f&) override {}
-  void set_color(FH, const OpenMesh::Vec4f&) override {}
-  void set_status(FH, const OpenMesh::Attributes::StatusInfo&) override {}
   void add_texture_information(int, std::string) override {}
 
   size_t n_vertices() const override { return pts_.size(); }

@@ -9,6 +9,8 @@
 #include <limits>
 #include <map>
 #include <sstream>
+#include <string>
+#include <utility>
 
 #include "core/error.hpp"
 #include "core/params.hpp"
@@ -62,10 +64,17 @@ struct Generator {
   std::function<std::vector<Triangle>(const Values&)> make;
 };
 
+// Every generator's size is the integer parameter n; most count items, from 1 to 10
+// million, and the icospheres count subdivision levels.
+Param n_param(double def, double lo, double hi, std::string doc) { return {"n", true, def, lo, hi, std::move(doc)}; }
+Param count_param(double def, std::string doc) { return n_param(def, 1, 10'000'000, std::move(doc)); }
+Param levels_param(double def) { return n_param(def, 0, 9, "subdivision levels"); }
+// Any integer a double holds exactly (up to 2^53).
+Param seed_param() { return {"seed", true, 1, 0, 9.007199254740992e15, "generator seed"}; }
+
 // The parameters of a scene of n triangles around random centers (random, flat).
 std::vector<Param> scattered_params(double min_n) {
-  return {{"n", true, 10000, min_n, 50'000'000, "triangles"},
-          {"seed", true, 1, 0, 9.007199254740992e15, "generator seed"},
+  return {n_param(10000, min_n, 50'000'000, "triangles"), seed_param(),
           {"size", false, 0.02, 0, 1, "largest vertex offset from the center"}};
 }
 
@@ -138,7 +147,7 @@ std::vector<Triangle> torus(uint32_t n, float major, float minor) {
 const std::vector<Generator>& generators() {
   static const std::vector<Generator> gens = {
       {"grid", "n x n x n axis-aligned boxes (12 triangles each) of size 0.5 on a unit lattice",
-       {{"n", true, 10, 1, 100, "boxes per side"}},
+       {n_param(10, 1, 100, "boxes per side")},
        [](const Values& p) {
          const int n = int(p.at("n"));
          std::vector<Triangle> out;
@@ -161,8 +170,7 @@ const std::vector<Generator>& generators() {
       {"teapot_in_stadium",
        "a dense torus (2 n^2 triangles, radii 1 and 0.3) at the origin inside a huge box (12 triangles, "
        "half-size `scale`)",
-       {{"n", true, 100, 3, 2000, "torus segments each way"},
-        {"scale", false, 1000, 1, 1e6, "half-size of the stadium box"}},
+       {n_param(100, 3, 2000, "torus segments each way"), {"scale", false, 1000, 1, 1e6, "half-size of the stadium box"}},
        [](const Values& p) {
          std::vector<Triangle> out = torus(uint32_t(p.at("n")), 1.f, 0.3f);
          const float s = float(p.at("scale"));
@@ -173,15 +181,15 @@ const std::vector<Generator>& generators() {
        [](const Values&) { return std::vector<Triangle>{{{0, 0, 0}, {1, 0, 0}, {0, 1, 0}}}; }},
       {"empty", "no triangles at all", {}, [](const Values&) { return std::vector<Triangle>{}; }},
       {"sphere", "unit icosphere: an icosahedron subdivided n times (20 x 4^n triangles)",
-       {{"n", true, 4, 0, 9, "subdivision levels"}},
+       {levels_param(4)},
        [](const Values& p) { return icosphere(int(p.at("n")), Vec3(0.f), 1.f); }},
-      {"identical", "n copies of the same triangle", {{"n", true, 1000, 1, 10'000'000, "copies"}},
+      {"identical", "n copies of the same triangle", {count_param(1000, "copies")},
        [](const Values& p) {
          return std::vector<Triangle>(size_t(p.at("n")), Triangle{{0.1f, 0.2f, 0.3f}, {1.1f, 0.2f, 0.3f}, {0.1f, 1.2f, 0.5f}});
        }},
       {"coincident",
        "n triangles, scaled by (i+1)/n, whose boxes all have the exact same center (the origin)",
-       {{"n", true, 1000, 1, 10'000'000, "triangles"}},
+       {count_param(1000, "triangles")},
        [](const Values& p) {
          const size_t n = size_t(p.at("n"));
          std::vector<Triangle> out;
@@ -197,7 +205,7 @@ const std::vector<Generator>& generators() {
       {"degenerate",
        "n zero-area triangles at random places in the unit cube: even i a point (three equal vertices), "
        "odd i three collinear vertices",
-       {{"n", true, 1000, 1, 10'000'000, "triangles"}, {"seed", true, 1, 0, 9.007199254740992e15, "generator seed"}},
+       {count_param(1000, "triangles"), seed_param()},
        [](const Values& p) {
          SplitMix64 rng(uint64_t(p.at("seed")));
          std::vector<Triangle> out(size_t(p.at("n")));
@@ -216,7 +224,7 @@ const std::vector<Generator>& generators() {
        }},
       {"needles",
        "n thin needles (length 0.1, width 1e-7: aspect ratio 1e6) at random places and in random directions",
-       {{"n", true, 1000, 1, 10'000'000, "needles"}, {"seed", true, 1, 0, 9.007199254740992e15, "generator seed"}},
+       {count_param(1000, "needles"), seed_param()},
        [](const Values& p) {
          SplitMix64 rng(uint64_t(p.at("seed")));
          std::vector<Triangle> out(size_t(p.at("n")));
@@ -233,7 +241,7 @@ const std::vector<Generator>& generators() {
       {"nan_mixed",
        "an icosphere (20 x 4^n triangles) where triangle i gets a NaN vertex when i % 7 == 0 and an "
        "infinite one when i % 11 == 0: those are excluded",
-       {{"n", true, 3, 0, 9, "subdivision levels"}},
+       {levels_param(3)},
        [](const Values& p) {
          std::vector<Triangle> out = icosphere(int(p.at("n")), Vec3(0.f), 1.f);
          for (size_t i = 0; i < out.size(); ++i) {
@@ -257,7 +265,7 @@ const std::vector<Generator>& generators() {
        "a scene whose Morton tree is deep: a tiny triangle at 2^-k on each axis for k = 0..9 (30 triangles "
        "that each split off one level of the code) and n tiny triangles clustered within 2^-14 of the origin, "
        "in one grid cell, below them",
-       {{"n", true, 20000, 1, 10'000'000, "clustered triangles"}, {"seed", true, 1, 0, 9.007199254740992e15, "generator seed"}},
+       {count_param(20000, "clustered triangles"), seed_param()},
        [](const Values& p) {
          SplitMix64 rng(uint64_t(p.at("seed")));
          std::vector<Triangle> out;
@@ -275,7 +283,7 @@ const std::vector<Generator>& generators() {
       {"soup",
        "an n x n grid of unit quads (2 n^2 triangles) as a soup: every triangle has its own vertices, "
        "and every other triangle's winding is flipped",
-       {{"n", true, 32, 1, 2000, "quads per side"}},
+       {n_param(32, 1, 2000, "quads per side")},
        [](const Values& p) {
          const int n = int(p.at("n"));
          std::vector<Triangle> out;

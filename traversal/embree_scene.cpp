@@ -114,11 +114,18 @@ EmbreeScene::~EmbreeScene() {
 
 uint64_t EmbreeScene::rejected() const { return rejected_.load(std::memory_order_relaxed); }
 
+namespace {
+// Both queries' prologue: a ray Embree would abort on is never passed to it; it is
+// answered as a miss and counted, so that no rate is reported over it.
+bool refuse_and_count(const Ray& r, std::atomic<uint64_t>& rejected) {
+  if (embree_accepts(r)) return false;
+  rejected.fetch_add(1, std::memory_order_relaxed);
+  return true;
+}
+}  // namespace
+
 Hit EmbreeScene::closest_hit(const Ray& r) const {
-  if (!embree_accepts(r)) {
-    rejected_.fetch_add(1, std::memory_order_relaxed);
-    return Hit{};
-  }
+  if (refuse_and_count(r, rejected_)) return Hit{};
   RTCIntersectContext ctx;
   rtcInitIntersectContext(&ctx);
   RTCRayHit rh;
@@ -132,10 +139,7 @@ Hit EmbreeScene::closest_hit(const Ray& r) const {
 }
 
 Hit EmbreeScene::any_hit(const Ray& r) const {
-  if (!embree_accepts(r)) {
-    rejected_.fetch_add(1, std::memory_order_relaxed);
-    return Hit{};
-  }
+  if (refuse_and_count(r, rejected_)) return Hit{};
   RTCIntersectContext ctx;
   rtcInitIntersectContext(&ctx);
   RTCRay ray = to_rtc(r);

@@ -27,16 +27,6 @@ struct MortonGrid {
   uint64_t code(Vec3 c) const;
 };
 
-// Spreads the low 10 bits of v so that bit i lands at bit 3i.
-inline uint32_t spread_bits_10(uint32_t v) {
-  v &= 0x3ffu;
-  v = (v | (v << 16)) & 0x030000ffu;
-  v = (v | (v << 8)) & 0x0300f00fu;
-  v = (v | (v << 4)) & 0x030c30c3u;
-  v = (v | (v << 2)) & 0x09249249u;
-  return v;
-}
-
 // Spreads the low 21 bits of v so that bit i lands at bit 3i.
 inline uint64_t spread_bits_21(uint64_t v) {
   v &= 0x1fffffull;
@@ -47,6 +37,10 @@ inline uint64_t spread_bits_21(uint64_t v) {
   v = (v | (v << 2)) & 0x1249249249249249ull;
   return v;
 }
+
+// Spreads the low 10 bits of v so that bit i lands at bit 3i: the 21-bit spread of a
+// 10-bit value ends at bit 27, so it fits 32 bits.
+inline uint32_t spread_bits_10(uint32_t v) { return static_cast<uint32_t>(spread_bits_21(v & 0x3ffu)); }
 
 // Box of all centroids, computed in parallel (min/max are exact, so the result does
 // not depend on how the work is split).
