@@ -7,10 +7,10 @@
 namespace bvhlab::cli {
 
 void add_advise(Commands& c) {
-  Command& cmd = c.add("advise", "cheapest pipeline for a ray budget: build + N x per-ray cost, measured on a sample");
   auto o = std::make_shared<AdviseCliOptions>();
+  Command& cmd =
+      c.add_with_scene("advise", "cheapest pipeline for a ray budget: build + N x per-ray cost, measured on a sample", o->scene);
   CLI::App* a = cmd.app;
-  a->add_option("SCENE", o->scene, "scene argument (bvhlab scenes)")->required();
   a->add_option("--rays", o->rays, "rays to be traced: a count, k/M/G suffixes allowed (2.1M)")->required();
   a->add_option("--ray-set", o->options.ray_set, "the kind of rays: primary, shadow, diffuse, ao, random");
   a->add_option("--builders", o->pipelines, "comma-separated pipelines (default: every builder, lbvh+treelet, binned_sah+treelet)");

@@ -7,10 +7,9 @@
 namespace bvhlab::cli {
 
 void add_build(Commands& c) {
-  Command& cmd = c.add("build", "build a tree with a PIPELINE, time it, check it, write tree and JSON");
   auto o = std::make_shared<BuildOptions>();
+  Command& cmd = c.add_with_scene("build", "build a tree with a PIPELINE, time it, check it, write tree and JSON", o->scene);
   CLI::App* a = cmd.app;
-  a->add_option("SCENE", o->scene, "scene argument (bvhlab scenes)")->required();
   a->add_option("--builder", o->pipeline, "builder[:k=v,...][+pass[:k=v,...]]... (see `bvhlab builders`)")->required();
   add_threads(a, o->threads);
   a->add_option("--runs", o->runs, "timed builds (median/min/max reported; one untimed warm-up when > 1)")

@@ -11,13 +11,14 @@
 namespace bvhlab::cli {
 
 void add_check(Commands& c) {
-  Command& cmd = c.add("check", "verify the tree file's invariants (docs/tree-format.md); exit 1 listing any violation");
   struct Opts {
     std::string scene, tree;
     uint32_t max_leaf = 0;
   };
   auto o = std::make_shared<Opts>();
-  cmd.app->add_option("SCENE", o->scene, "the scene the tree was built for")->required();
+  Command& cmd = c.add_with_scene(
+      "check", "verify the tree file's invariants (docs/tree-format.md); exit 1 listing any violation", o->scene,
+      "the scene the tree was built for");
   cmd.app->add_option("--tree", o->tree, "tree file (.bvh)")->required();
   cmd.app->add_option("--max-leaf-size", o->max_leaf, "also check that no leaf is larger (0: don't)");
   cmd.run = [o] {

@@ -23,6 +23,17 @@ class Commands {
   explicit Commands(CLI::App& root) : root_(root) {}
   // Adds subcommand `name`; set the returned Command's run after declaring options.
   Command& add(const std::string& name, const std::string& help);
+  // The same for a command whose first argument is the required SCENE, read into `scene`.
+  Command& add_with_scene(const std::string& name, const std::string& help, std::string& scene,
+                          const std::string& scene_help = "scene argument (bvhlab scenes)");
+  // A complete command whose one option is a flag choosing how it answers: run(flag).
+  void add_with_flag(const std::string& name, const std::string& help, const std::string& flag,
+                     const std::string& flag_help, std::function<int(bool)> run);
+  // A complete command reading the required arguments INPUT... (named `input_name`) and
+  // writing into the required directory --out, checked before any work: run(inputs, out).
+  void add_inputs_to_dir(const std::string& name, const std::string& help, const std::string& input_name,
+                         const std::string& input_help,
+                         std::function<int(const std::vector<std::string>&, const std::string&)> run);
   CLI::App& root() { return root_; }
   const std::vector<Command>& all() const { return commands_; }
 

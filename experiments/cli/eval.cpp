@@ -8,10 +8,9 @@
 namespace bvhlab::cli {
 
 void add_eval(Commands& c) {
-  Command& cmd = c.add("eval", "measure a tree: SAH, EPO, statistics, ray sets against a reference");
   auto o = std::make_shared<EvalCliOptions>();
+  Command& cmd = c.add_with_scene("eval", "measure a tree: SAH, EPO, statistics, ray sets against a reference", o->scene);
   CLI::App* a = cmd.app;
-  a->add_option("SCENE", o->scene, "scene argument (bvhlab scenes)")->required();
   a->add_option("--tree", o->tree_in, "tree file (.bvh)")->required();
   a->add_option("--rays", o->rays, "comma-separated ray sets: primary,shadow,diffuse,ao,random");
   add_threads(a, o->threads);

@@ -9,13 +9,13 @@
 namespace bvhlab::cli {
 
 void add_export(Commands& c) {
-  Command& cmd = c.add("export", "write a scene's triangles in bvhlab's order (.off or .obj; docs/tree-format.md)");
   struct Opts {
     std::string scene, out;
     bool quiet = false;
   };
   auto o = std::make_shared<Opts>();
-  cmd.app->add_option("SCENE", o->scene, "scene argument (bvhlab scenes)")->required();
+  Command& cmd =
+      c.add_with_scene("export", "write a scene's triangles in bvhlab's order (.off or .obj; docs/tree-format.md)", o->scene);
   cmd.app->add_option("--out", o->out, "the file to write: .off or .obj")->required();
   add_quiet(cmd.app, o->quiet, "no line on stdout");
   cmd.run = [o] {

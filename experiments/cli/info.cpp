@@ -10,14 +10,13 @@
 namespace bvhlab::cli {
 
 void add_info(Commands& c) {
-  Command& cmd = c.add("info", "triangles, excluded, bounds, hash of a scene");
   struct Opts {
     std::string scene;
     bool json = false;
   };
   auto o = std::make_shared<Opts>();
-  cmd.app->add_option("SCENE", o->scene, "path, cgal:NAME or proc:NAME[:k=v,...], with @modifiers (bvhlab scenes)")
-      ->required();
+  Command& cmd = c.add_with_scene("info", "triangles, excluded, bounds, hash of a scene", o->scene,
+                                  "path, cgal:NAME or proc:NAME[:k=v,...], with @modifiers (bvhlab scenes)");
   cmd.app->add_flag("--json", o->json, "print the scene object of the result JSON instead");
   cmd.run = [o] {
     const Scene scene = load_scene(o->scene);

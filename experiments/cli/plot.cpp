@@ -8,7 +8,6 @@
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
-#include <memory>
 
 #include "builders/builder.hpp"
 #include "core/error.hpp"
@@ -62,21 +61,10 @@ int run_plot_script(const std::vector<std::string>& inputs, const std::string& o
 }  // namespace
 
 void add_plot(Commands& c) {
-  Command& cmd = c.add("plot", "charts (PNG and SVG) of results.json files, build/eval --json results or an advise --json file");
-  struct Opts {
-    std::vector<std::string> in;
-    std::string out;
-  };
-  auto o = std::make_shared<Opts>();
-  cmd.app
-      ->add_option("FILE", o->in,
-                   "DIR/results.json, results of build/eval --json, or advise --json output; several are charted together")
-      ->required();
-  cmd.app->add_option("--out", o->out, "output directory")->required();
-  cmd.run = [o] {
-    check_output_dir(o->out, "--out");
-    return run_plot_script(o->in, o->out);
-  };
+  c.add_inputs_to_dir("plot", "charts (PNG and SVG) of results.json files, build/eval --json results or an advise --json file",
+                      "FILE",
+                      "DIR/results.json, results of build/eval --json, or advise --json output; several are charted together",
+                      run_plot_script);
 }
 
 }  // namespace bvhlab::cli
