@@ -38,6 +38,21 @@ std::filesystem::path cache_file(const Json& key) {
   return std::filesystem::path(cache_dir()) / "advise" / (hash_hex(fnv1a64(key.dump())) + ".json");
 }
 
+// The fields of a cache entry, named once for writing and reading: f(key, field).
+// `cached` is not among them: it says where a cost came from, not what it is.
+template <class Cost, class F>
+void for_each_cached_field(Cost& c, F&& f) {
+  f("pipeline", c.pipeline);
+  f("build_ms", c.build_ms);
+  f("build_min_ms", c.build_min_ms);
+  f("build_max_ms", c.build_max_ms);
+  f("build_runs", c.build_runs);
+  f("ns_per_ray", c.ns_per_ray);
+  f("ns_per_ray_min", c.ns_per_ray_min);
+  f("ns_per_ray_max", c.ns_per_ray_max);
+  f("sample_rays", c.sample_rays);
+}
+
 std::optional<PipelineCost> read_cached(const std::filesystem::path& file, const Json& key) {
   std::ifstream in(file);
   if (!in) return std::nullopt;
@@ -45,15 +60,7 @@ std::optional<PipelineCost> read_cached(const std::filesystem::path& file, const
     const Json j = Json::parse(in);
     if (j.at("key") != key) return std::nullopt;
     PipelineCost c;
-    c.pipeline = j.at("pipeline").get<std::string>();
-    c.build_ms = j.at("build_ms").get<double>();
-    c.build_min_ms = j.at("build_min_ms").get<double>();
-    c.build_max_ms = j.at("build_max_ms").get<double>();
-    c.build_runs = j.at("build_runs").get<uint32_t>();
-    c.ns_per_ray = j.at("ns_per_ray").get<double>();
-    c.ns_per_ray_min = j.at("ns_per_ray_min").get<double>();
-    c.ns_per_ray_max = j.at("ns_per_ray_max").get<double>();
-    c.sample_rays = j.at("sample_rays").get<uint64_t>();
+    for_each_cached_field(c, [&](const char* name, auto& field) { j.at(name).get_to(field); });
     c.cached = true;
     return c;
   } catch (const std::exception&) {
@@ -66,16 +73,10 @@ void write_cached(const std::filesystem::path& file, const Json& key, const Pipe
   std::filesystem::create_directories(file.parent_path(), ec);
   if (ec) return;
   try {
-    write_json(file.string(), Json{{"key", key},
-                                   {"pipeline", c.pipeline},
-                                   {"build_ms", c.build_ms},
-                                   {"build_min_ms", c.build_min_ms},
-                                   {"build_max_ms", c.build_max_ms},
-                                   {"build_runs", c.build_runs},
-                                   {"ns_per_ray", c.ns_per_ray},
-                                   {"ns_per_ray_min", c.ns_per_ray_min},
-                                   {"ns_per_ray_max", c.ns_per_ray_max},
-                                   {"sample_rays", c.sample_rays}});
+    Json j = Json::object();
+    j["key"] = key;
+    for_each_cached_field(c, [&](const char* name, const auto& field) { j[name] = field; });
+    write_json(file.string(), j);
   } catch (const std::exception&) {
     // An unwritable cache is no error.
   }
