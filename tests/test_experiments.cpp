@@ -358,6 +358,21 @@ TEST_CASE("plot: single results; sweeps; error bars; clear labels; scaling; refi
     return run_cmd(args);
   };
   auto charts = [&](const std::string& out) { return load(d + "/" + out + "/charts.json"); };
+  // Experiment NAME.json, run into d/NAME and charted into d/NAME_charts: the plot
+  // command's result (it must have succeeded) and its charts.json.
+  struct Plotted {
+    CmdResult result;
+    Json charts;
+  };
+  auto run_and_plot = [&](const std::string& name, const std::string& experiment) {
+    const std::string exp = write_file(d, name + ".json", experiment);
+    REQUIRE(run_cmd({"run", exp, "--out", d + "/" + name, "--quiet"}).code == 0);
+    Plotted r{plot({d + "/" + name + "/results.json"}, name + "_charts"), Json()};
+    INFO(r.result.out << r.result.err);
+    REQUIRE(r.result.code == 0);
+    r.charts = charts(name + "_charts");
+    return r;
+  };
 
   SECTION("build --json results, one or several files; Embree's builders told by their rtcBuildBVH call; bad input") {
     const std::string a = d + "/a.json", b = d + "/b.json";
@@ -400,14 +415,10 @@ TEST_CASE("plot: single results; sweeps; error bars; clear labels; scaling; refi
   }
 
   SECTION("a bins sweep: the parameter on x per scene; a panel per ray set; labels clear; no empty scaling chart") {
-    const std::string exp = write_file(d, "sweep.json", R"({"name": "sweep", "scenes": ["proc:random:n=3000"],
+    const auto [p, c] = run_and_plot("sweep", R"({"name": "sweep", "scenes": ["proc:random:n=3000"],
         "pipelines": [{"pipeline": "binned_sah", "sweep": {"bins": [4, 8, 16, 64]}}, "median", "lbvh"],
         "threads": [1], "rays": ["primary", "shadow"], "primary_width": 16, "runs": 3})");
-    REQUIRE(run_cmd({"run", exp, "--out", d + "/sweep", "--quiet"}).code == 0);
-    const CmdResult p = plot({d + "/sweep/results.json"}, "sweep_charts");
     INFO(p.out << p.err);
-    REQUIRE(p.code == 0);
-    const Json c = charts("sweep_charts");
     CHECK(fs::file_size(d + "/sweep_charts/sweep_bins_proc_random_n_3000.png") > 1000);
     const Json* sw = chart_named(c, "sweep_bins_proc_random_n_3000");
     REQUIRE(sw);
@@ -448,14 +459,10 @@ TEST_CASE("plot: single results; sweeps; error bars; clear labels; scaling; refi
   }
 
   SECTION("scaling: one mesh at several sizes is a series, another mesh is not; threads only with 2+ counts") {
-    const std::string exp = write_file(d, "scaling.json", R"({"name": "scaling",
+    const auto [p, c] = run_and_plot("scaling", R"({"name": "scaling",
         "scenes": ["proc:random:n=1000", "proc:random:n=4000", "proc:sphere:n=2"],
         "pipelines": ["median"], "threads": [1, 2], "runs": 1})");
-    REQUIRE(run_cmd({"run", exp, "--out", d + "/scaling", "--quiet"}).code == 0);
-    const CmdResult p = plot({d + "/scaling/results.json"}, "scaling_charts");
     INFO(p.out << p.err);
-    REQUIRE(p.code == 0);
-    const Json c = charts("scaling_charts");
     const Json* sc = chart_named(c, "scaling");
     REQUIRE(sc);
     REQUIRE((*sc)["panels"].size() == 3);
@@ -465,14 +472,10 @@ TEST_CASE("plot: single results; sweeps; error bars; clear labels; scaling; refi
   }
 
   SECTION("refit: against the same pipeline without its refit stage, or skipped and said why") {
-    const std::string exp = write_file(d, "refit.json", R"({"name": "refit",
+    const auto [p, c] = run_and_plot("refit", R"({"name": "refit",
         "animation": {"scene": "proc:sphere:n=2", "frames": 2},
         "pipelines": ["binned_sah", "binned_sah+treelet+refit", "median", "median+refit"], "threads": [1], "runs": 1})");
-    REQUIRE(run_cmd({"run", exp, "--out", d + "/refit", "--quiet"}).code == 0);
-    const CmdResult p = plot({d + "/refit/results.json"}, "refit_charts");
     INFO(p.out << p.err);
-    REQUIRE(p.code == 0);
-    const Json c = charts("refit_charts");
     const Json* rf = chart_named(c, "refit");
     REQUIRE(rf);
     CHECK((*rf)["panels"][0]["series"] == Json::array({"median+refit vs median rebuilt per frame"}));
@@ -481,14 +484,10 @@ TEST_CASE("plot: single results; sweeps; error bars; clear labels; scaling; refi
   }
 
   SECTION("lod_tradeoff: no negative tick on an error axis") {
-    const std::string exp = write_file(d, "lod.json", R"({"name": "lod",
+    const auto [p, c] = run_and_plot("lod", R"({"name": "lod",
         "scenes": ["proc:sphere:n=3@lod=1", "proc:sphere:n=3@lod=0.5", "proc:sphere:n=3@lod=0.2"],
         "pipelines": ["lbvh", "median"], "threads": [1], "rays": ["primary"], "primary_width": 16, "runs": 1})");
-    REQUIRE(run_cmd({"run", exp, "--out", d + "/lod", "--quiet"}).code == 0);
-    const CmdResult p = plot({d + "/lod/results.json"}, "lod_charts");
     INFO(p.out << p.err);
-    REQUIRE(p.code == 0);
-    const Json c = charts("lod_charts");
     const Json* lod = chart_named(c, "lod_tradeoff_proc_sphere_n_3");
     REQUIRE(lod);
     REQUIRE((*lod)["panels"].size() == 4);

@@ -35,6 +35,16 @@ namespace {
 
 constexpr float kInf = std::numeric_limits<float>::infinity();
 
+// Evaluation on 2 threads with one Embree build, as the small-scene cases run it;
+// each case sets its own ray counts.
+EvalOptions eval_options(uint32_t timing_repeats) {
+  EvalOptions opt;
+  opt.threads = 2;
+  opt.timing_repeats = timing_repeats;
+  opt.embree_build_runs = 1;
+  return opt;
+}
+
 Tree one_leaf_tree(const Scene& s) {
   Tree t;
   t.refs = included_ids(s);
@@ -609,12 +619,9 @@ TEST_CASE("a correct tree agrees fully with Embree on a scene whose every triang
 TEST_CASE("evaluate: every field on a small scene, and an empty scene", "[traversal]") {
   const Scene s = random_scene(2000, 8, 0.05f);
   const Tree t = median_tree(s, 4);
-  EvalOptions opt;
+  EvalOptions opt = eval_options(2);
   opt.rays.width = 48;
   opt.rays.height = 32;
-  opt.threads = 2;
-  opt.timing_repeats = 2;
-  opt.embree_build_runs = 1;
   const EvalResult r = evaluate(s, t, ray_set_names(), opt);
   REQUIRE(r.rays.size() == 5);
   CHECK(r.threads == 2);
@@ -709,15 +716,12 @@ TEST_CASE("every registered builder, alone and with each pass: traversal equals 
 TEST_CASE("evaluate on the robustness corpus: brute force agrees on every ray, at every scale", "[traversal]") {
   // Pathological scenes and scales (tiny, huge, far from the origin; 1e18 puts the
   // camera past what Embree accepts, so those rays must be refused, not passed on).
-  EvalOptions opt;
+  EvalOptions opt = eval_options(1);
   opt.rays.width = 24;
   opt.rays.height = 16;
   opt.rays.diffuse_per_hit = 2;
   opt.rays.ao_per_hit = 2;
   opt.rays.random_count = 300;
-  opt.threads = 2;
-  opt.timing_repeats = 1;
-  opt.embree_build_runs = 1;
   for (const char* name : {"proc:sphere:n=2", "proc:sphere:n=2@scale=1e-6", "proc:sphere:n=2@scale=1e6",
                            "proc:sphere:n=2@translate=1e6", "proc:sphere:n=2@scale=1e18", "proc:coincident:n=200",
                            "proc:identical:n=64", "proc:degenerate:n=200", "proc:teapot_in_stadium:n=8",
@@ -943,12 +947,9 @@ TEST_CASE("rays Embree refuses are counted per set and no rate is reported over 
   const Scene s = load_scene("proc:sphere:n=3@scale=1e19", true);
   REQUIRE(s.included_count() == 1280);
   const Tree t = median_tree(s, 4);
-  EvalOptions opt;
+  EvalOptions opt = eval_options(1);
   opt.rays.width = opt.rays.height = 64;
   opt.rays.random_count = 20000;
-  opt.threads = 2;
-  opt.timing_repeats = 1;
-  opt.embree_build_runs = 1;
   const EvalResult r = evaluate(s, t, ray_set_names(), opt);
   REQUIRE(r.rays.size() == 5);
   REQUIRE(r.embree_native.size() == 1);
