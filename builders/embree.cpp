@@ -51,6 +51,7 @@
 #include "builders/detail/huge_pages.hpp"
 #include "builders/detail/top_down.hpp"
 #include "core/error.hpp"
+#include "core/tree_walk.hpp"
 
 namespace bvhlab {
 namespace {
@@ -375,18 +376,10 @@ void convert(ENode* root, const BuildInput& in, Tree& tree, bool spatial, bool n
 // The serial walk the parallel conversion must reproduce byte for byte (tests only):
 // a stack, children pushed right then left, leaf boxes recomputed afterwards.
 void convert_serial(const ENode* root, const BuildInput& in, Tree& tree) {
-  struct Entry {
-    const ENode* node;
-    uint32_t slot;
-  };
   tree = Tree{};
-  tree.nodes.assign(1, Node{});
-  std::vector<Entry> stack{{root, 0}};
   std::vector<uint32_t> ids;
-  while (!stack.empty()) {
-    Entry e = stack.back();
-    stack.pop_back();
-    const ENode* n = skip_single(e.node);
+  relayout_depth_first(tree.nodes, root, [&](const ENode* e, Node& node, const ENode* kids[2]) {
+    const ENode* n = skip_single(e);
     if (n->is_leaf) {
       auto* l = const_cast<ELeaf*>(static_cast<const ELeaf*>(n));
       ids.assign(l->ids(), l->ids() + l->count);
@@ -394,17 +387,16 @@ void convert_serial(const ENode* root, const BuildInput& in, Tree& tree) {
       ids.erase(std::unique(ids.begin(), ids.end()), ids.end());
       const uint32_t first = static_cast<uint32_t>(tree.refs.size());
       tree.refs.insert(tree.refs.end(), ids.begin(), ids.end());
-      tree.nodes[e.slot] = detail::make_leaf(l->box, first, static_cast<uint32_t>(ids.size()));
-      continue;
+      node = detail::make_leaf(l->box, first, static_cast<uint32_t>(ids.size()));
+      return false;
     }
     const auto* inner = static_cast<const EInner*>(n);
     BVHLAB_CHECK(inner->child_count == 2 && inner->child[0] && inner->child[1]);
-    const uint32_t c = static_cast<uint32_t>(tree.nodes.size());
-    tree.nodes.resize(c + 2);
-    tree.nodes[e.slot] = detail::make_inner(Aabb{}, c);
-    stack.push_back({inner->child[1], c + 1});
-    stack.push_back({inner->child[0], c});
-  }
+    node.bounds = Aabb{};  // the union of the children's, once the leaves have theirs
+    kids[0] = inner->child[0];
+    kids[1] = inner->child[1];
+    return true;
+  });
   std::vector<uint8_t> seen(in.size(), 0);
   for (uint32_t r : tree.refs) {
     BVHLAB_CHECK_LT(r, in.size());

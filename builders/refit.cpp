@@ -19,6 +19,7 @@
 #include "builders/refit.hpp"
 #include "core/parallel.hpp"
 #include "core/error.hpp"
+#include "core/tree_walk.hpp"
 
 namespace bvhlab {
 namespace {
@@ -28,21 +29,10 @@ void refit(Tree& tree, const Scene& scene) {
   if (m == 0) return;
   const uint32_t tri_count = scene.triangle_count();
 
-  // Depths by a forward sweep (a parent comes before its children), then node ids
-  // bucketed by depth, ascending within a bucket.
-  std::vector<uint32_t> depth(m, 0);
-  uint32_t max_depth = 0;
-  for (uint32_t i = 0; i < m; ++i) {
-    const Node& n = tree.nodes[i];
-    if (n.is_leaf()) {
-      BVHLAB_CHECK_LE(uint64_t(n.first) + n.count, uint64_t(tree.refs.size()));
-      continue;
-    }
-    BVHLAB_CHECK_LT(i, n.first);
-    BVHLAB_CHECK_LT(uint64_t(n.first) + 1, uint64_t(m));
-    depth[n.first] = depth[n.first + 1] = depth[i] + 1;
-    max_depth = std::max(max_depth, depth[i] + 1);
-  }
+  // Node ids bucketed by depth, ascending within a bucket.
+  const NodeDepths depths = node_depths(tree);
+  const std::vector<uint32_t>& depth = depths.depth;
+  const uint32_t max_depth = depths.max;
   std::vector<uint32_t> level_start(max_depth + 2, 0);
   for (uint32_t i = 0; i < m; ++i)
     if (!tree.nodes[i].is_leaf()) ++level_start[depth[i] + 1];

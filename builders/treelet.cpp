@@ -56,6 +56,7 @@
 #include "builders/detail/sah_split.hpp"
 #include "builders/detail/huge_pages.hpp"
 #include "core/error.hpp"
+#include "core/tree_walk.hpp"
 #include "metrics/sah.hpp"
 
 namespace bvhlab {
@@ -334,46 +335,37 @@ class TreeletOptimizer {
     BVHLAB_CHECK_EQ(next_slot, ni);
   }
 
-  // Final collapse and depth-first relayout: a node's two children are appended
-  // together when it is written, so they are adjacent and after it.
+  // Final collapse and depth-first relayout.
   Tree emit() const {
     Tree out;
     out.spatial_splits = in_.spatial_splits;
     if (in_.nodes.empty()) return out;
     detail::reserve_huge(out.nodes, in_.nodes.size());
     detail::reserve_huge(out.refs, in_.refs.size());
-    std::vector<std::pair<uint32_t, uint32_t>> stack{{0u, 0u}};  // (work node, output slot)
     std::vector<uint32_t> gather;
-    out.nodes.emplace_back();
-    while (!stack.empty()) {
-      const auto [w, pos] = stack.back();
-      stack.pop_back();
-      out.nodes[pos].bounds = box_[w];
-      if (is_leaf(w) || collapses(w)) {
-        out.nodes[pos].first = static_cast<uint32_t>(out.refs.size());
-        gather.push_back(w);
-        while (!gather.empty()) {  // the subtree's leaves, left to right
-          const uint32_t g = gather.back();
-          gather.pop_back();
-          if (is_leaf(g)) {
-            const Node& leaf = in_.nodes[g];
-            out.refs.insert(out.refs.end(), in_.refs.begin() + leaf.first, in_.refs.begin() + leaf.first + leaf.count);
-          } else {
-            gather.push_back(right_[g]);
-            gather.push_back(left_[g]);
-          }
-        }
-        out.nodes[pos].count = static_cast<uint32_t>(out.refs.size()) - out.nodes[pos].first;
-        continue;
+    relayout_depth_first(out.nodes, 0u, [&](uint32_t w, Node& node, uint32_t kids[2]) {
+      node.bounds = box_[w];
+      if (!is_leaf(w) && !collapses(w)) {
+        kids[0] = left_[w];
+        kids[1] = right_[w];
+        return true;
       }
-      const uint32_t c = static_cast<uint32_t>(out.nodes.size());
-      out.nodes[pos].first = c;
-      out.nodes[pos].count = 0;
-      out.nodes.emplace_back();
-      out.nodes.emplace_back();
-      stack.push_back({right_[w], c + 1});
-      stack.push_back({left_[w], c});
-    }
+      node.first = static_cast<uint32_t>(out.refs.size());
+      gather.push_back(w);
+      while (!gather.empty()) {  // the subtree's leaves, left to right
+        const uint32_t g = gather.back();
+        gather.pop_back();
+        if (is_leaf(g)) {
+          const Node& leaf = in_.nodes[g];
+          out.refs.insert(out.refs.end(), in_.refs.begin() + leaf.first, in_.refs.begin() + leaf.first + leaf.count);
+        } else {
+          gather.push_back(right_[g]);
+          gather.push_back(left_[g]);
+        }
+      }
+      node.count = static_cast<uint32_t>(out.refs.size()) - node.first;
+      return false;
+    });
     return out;
   }
 

@@ -2,7 +2,7 @@
 
 #include <algorithm>
 
-#include "core/error.hpp"
+#include "core/tree_walk.hpp"
 
 namespace bvhlab {
 
@@ -12,14 +12,11 @@ TreeStats tree_stats(const Tree& tree) {
   s.refs = tree.refs.size();
   s.memory_bytes = tree_memory_bytes(tree);
   if (tree.nodes.empty()) return s;
-  // Children have larger indices than their parent (docs/tree-format.md), so one forward pass
-  // assigns every depth before it is read.
-  std::vector<uint32_t> depth(tree.nodes.size(), 0);
+  const std::vector<uint32_t> depth = node_depths(tree).depth;
   double depth_sum = 0.0, ref_depth_sum = 0.0;
   for (size_t i = 0; i < tree.nodes.size(); ++i) {
     const Node& n = tree.nodes[i];
     if (n.is_leaf()) {
-      BVHLAB_CHECK_LE(uint64_t(n.first) + n.count, s.refs);
       ++s.leaves;
       s.max_depth = std::max(s.max_depth, depth[i]);
       depth_sum += depth[i];
@@ -28,10 +25,7 @@ TreeStats tree_stats(const Tree& tree) {
       if (s.leaf_size_histogram.size() <= n.count) s.leaf_size_histogram.resize(n.count + 1, 0);
       ++s.leaf_size_histogram[n.count];
     } else {
-      BVHLAB_CHECK_LT(uint64_t(i), uint64_t(n.first));
-      BVHLAB_CHECK_LT(uint64_t(n.first) + 1, s.nodes);
       ++s.inner;
-      depth[n.first] = depth[n.first + 1] = depth[i] + 1;
     }
   }
   uint64_t leaf_refs = 0;

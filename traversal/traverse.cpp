@@ -7,6 +7,7 @@
 #include <tbb/parallel_for.h>
 
 #include "core/error.hpp"
+#include "core/tree_walk.hpp"
 
 namespace bvhlab {
 
@@ -23,22 +24,9 @@ Traverser::Traverser(const Tree& tree, const Scene& scene)
     BVHLAB_CHECK_LT(id, scene.triangle_count());
     tris_.push_back(scene.triangles[id]);
   }
-  // Depth, and the structural facts the loop relies on (a corrupt child index would
-  // otherwise read out of bounds or loop forever).
-  if (node_count_ > 0) {
-    std::vector<uint32_t> depth(node_count_, 0);
-    for (size_t i = 0; i < node_count_; ++i) {
-      const Node& n = nodes_[i];
-      if (n.is_leaf()) {
-        BVHLAB_CHECK_LE(uint64_t(n.first) + n.count, uint64_t(ids_.size()));
-        max_depth_ = std::max(max_depth_, depth[i]);
-      } else {
-        BVHLAB_CHECK_LT(uint64_t(i), uint64_t(n.first));
-        BVHLAB_CHECK_LT(uint64_t(n.first) + 1, uint64_t(node_count_));
-        depth[n.first] = depth[n.first + 1] = depth[i] + 1;
-      }
-    }
-  }
+  // The stack's size, and the structural facts the loop relies on (a corrupt child
+  // index would otherwise read out of bounds or loop forever), checked by node_depths.
+  max_depth_ = node_depths(tree).max;
   stack_size_ = max_depth_ + 1;
 }
 
