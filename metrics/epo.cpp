@@ -32,6 +32,13 @@ double polygon_area(const P3* p, int n) {
 
 // One Sutherland-Hodgman step: keep the part with sign * (p[axis] - plane) >= 0.
 // A triangle clipped by 6 planes has at most 9 vertices.
+// Not shared with detail/triangle_split.cpp's clip: this one computes a crossing
+// whenever an edge's ends differ in "kept", so an edge from an outside vertex to one
+// exactly on the plane adds a + (b - a) * 1 next to b; the split's clip only cuts edges
+// whose ends are strictly on opposite sides. The extra point is b (and adds an exact
+// zero to the area) wherever b - a is exact in double, as it is for float vertices;
+// for vertices an earlier plane computed it may round away from b, so one rule for
+// both is not known to keep EPO bits and fragment boxes.
 int clip_plane(const P3* in, int n, P3* out, int axis, double plane, double sign) {
   int m = 0;
   for (int i = 0; i < n; ++i) {
