@@ -37,7 +37,11 @@ configure_file(core/build_info.hpp.in ${CMAKE_BINARY_DIR}/generated/core/build_i
 # Common settings of every bvhlab target.
 add_library(bvhlab_options INTERFACE)
 target_include_directories(bvhlab_options INTERFACE ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/generated)
-target_compile_options(bvhlab_options INTERFACE -Wall -Wextra)
+# -ffp-contract=off: never fuse a multiply and an add. The watertight triangle test
+# relies on a*b - c*d rounding the same for two triangles sharing an edge, and every
+# SIMD kernel on giving the scalar kernel's bits; GCC fuses intrinsics and plain code
+# alike wherever the target has FMA (the AVX-512 kernel's target pragma, -march=native).
+target_compile_options(bvhlab_options INTERFACE -Wall -Wextra -ffp-contract=off)
 target_compile_definitions(bvhlab_options INTERFACE BVHLAB_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 # Set by the asan preset: tests trim their sizes under the sanitizers' slowdown.
 if(BVHLAB_SANITIZED)

@@ -28,6 +28,9 @@ std::vector<Param<LayoutConfig>> layout_params() {
                        "(Wald et al. 2008)"),
           integer_param(&LayoutConfig::max_leaf_size, "max_leaf_size", uint32_t(1), uint32_t(255),
                         "sah: the largest leaf that merging a subtree may make (binary leaves stay whole)"),
+          choice_param(&LayoutConfig::pack, "pack", std::vector<std::pair<std::string, uint32_t>>{{"4", 4u}, {"1", 1u}},
+                       "leaves start at multiples of this, for the SIMD kernels' four-triangle tests (1: no padding, "
+                       "triangle by triangle)"),
           number_param(&LayoutConfig::ct, "ct", 0.f, 1e6f, "sah: cost of a wide-node visit"),
           number_param(&LayoutConfig::ci, "ci", 0.f, 1e6f, "sah: cost of one triangle test")};
 }
@@ -56,8 +59,9 @@ detail::HugeBuffer<uint32_t> subtree_refs(const Tree& tree) {
 // first, first slot first), then the nodes and triangle indices are written in
 // parallel, each to its planned place, so the bytes do not depend on the threads.
 template <int W, class SlotsOf, class IsLeafSlot>
-WideTree<W> emit(const Tree& tree, SlotsOf&& slots_of, IsLeafSlot&& is_leaf_slot, Executor& exec) {
+WideTree<W> emit(const Tree& tree, uint32_t pack, SlotsOf&& slots_of, IsLeafSlot&& is_leaf_slot, Executor& exec) {
   WideTree<W> out;
+  out.pack = pack;
   if (tree.nodes.empty()) return out;
   out.bounds = tree.nodes[0].bounds;
   const detail::HugeBuffer<uint32_t> below = subtree_refs(tree);
@@ -80,7 +84,7 @@ WideTree<W> emit(const Tree& tree, SlotsOf&& slots_of, IsLeafSlot&& is_leaf_slot
   uint32_t next_ref = 0;
   auto plan_leaf = [&](Slot& sl, uint32_t b) {
     sl = {b, next_ref, true};
-    next_ref += below[b];
+    next_ref += (below[b] + pack - 1) / pack * pack;
   };
   std::vector<uint32_t> stack, slots;
   if (is_leaf_slot(0u)) {
@@ -113,7 +117,7 @@ WideTree<W> emit(const Tree& tree, SlotsOf&& slots_of, IsLeafSlot&& is_leaf_slot
   detail::reserve_huge(out.nodes, n_nodes);
   out.nodes.resize(n_nodes);
   detail::reserve_huge(out.refs, next_ref);
-  out.refs.resize(next_ref);
+  out.refs.resize(next_ref, kEmptySlot);  // padding stays kEmptySlot
   exec.run([&] {
     par::for_range<size_t>(0, n_nodes, par::kGrainHeavy, [&](const par::Range<size_t>& r) {
       std::vector<uint32_t> walk;
@@ -149,7 +153,7 @@ WideTree<W> emit(const Tree& tree, SlotsOf&& slots_of, IsLeafSlot&& is_leaf_slot
 }
 
 template <int W>
-WideTree<W> collapse_greedy(const Tree& tree, Executor& exec) {
+WideTree<W> collapse_greedy(const Tree& tree, uint32_t pack, Executor& exec) {
   auto slots_of = [&](uint32_t b, std::vector<uint32_t>& slots) {
     const Node& n = tree.nodes[b];
     slots.push_back(n.first);
@@ -170,7 +174,7 @@ WideTree<W> collapse_greedy(const Tree& tree, Executor& exec) {
       slots.insert(slots.begin() + std::ptrdiff_t(best) + 1, tree.nodes[open].first + 1);
     }
   };
-  return emit<W>(tree, slots_of, [&](uint32_t b) { return tree.nodes[b].is_leaf(); }, exec);
+  return emit<W>(tree, pack, slots_of, [&](uint32_t b) { return tree.nodes[b].is_leaf(); }, exec);
 }
 
 // Ylitie et al. 2017, eq. 1-3, with i the number of wide-tree roots binary node n may
@@ -189,6 +193,7 @@ WideTree<W> collapse_sah(const Tree& tree, const LayoutConfig& cfg, Executor& ex
   detail::HugeBuffer<uint64_t> refs = detail::huge_buffer<uint64_t>(n_nodes);
   double dist[W + 1];
   uint8_t arg[W + 1];
+  const auto packs = [&](uint64_t n) { return double((n + cfg.pack - 1) / cfg.pack); };
   // A child's index is above its parent's (docs/tree-format.md), so a reverse sweep is
   // bottom-up.
   for (size_t k = n_nodes; k-- > 0;) {
@@ -199,7 +204,7 @@ WideTree<W> collapse_sah(const Tree& tree, const LayoutConfig& cfg, Executor& ex
       refs[k] = n.count;
       leaf[k] = 1;
       node_split[k] = 0;
-      for (int i = 0; i < W; ++i) c[i] = double(cfg.ci) * area * n.count;
+      for (int i = 0; i < W; ++i) c[i] = double(cfg.ci) * area * packs(n.count);
       continue;
     }
     const uint32_t l = n.first, r = n.first + 1;
@@ -215,7 +220,7 @@ WideTree<W> collapse_sah(const Tree& tree, const LayoutConfig& cfg, Executor& ex
       }
     }
     const double as_node = double(cfg.ct) * area + dist[W];
-    const double as_leaf = refs[k] <= cfg.max_leaf_size ? double(cfg.ci) * area * double(refs[k]) : kInf;
+    const double as_leaf = refs[k] <= cfg.max_leaf_size ? double(cfg.ci) * area * packs(refs[k]) : kInf;
     leaf[k] = as_leaf <= as_node;
     node_split[k] = arg[W];
     c[0] = std::min(as_leaf, as_node);
@@ -244,7 +249,7 @@ WideTree<W> collapse_sah(const Tree& tree, const LayoutConfig& cfg, Executor& ex
     roots(roots, n.first, j, slots);
     roots(roots, n.first + 1, W - j, slots);
   };
-  return emit<W>(tree, slots_of, [&](uint32_t b) { return leaf[b] != 0; }, exec);
+  return emit<W>(tree, cfg.pack, slots_of, [&](uint32_t b) { return leaf[b] != 0; }, exec);
 }
 
 }  // namespace
@@ -294,7 +299,7 @@ const std::vector<LayoutInfo>& layout_infos() {
 
 template <int W>
 WideTree<W> collapse_wide(const Tree& tree, const LayoutConfig& cfg, Executor& exec) {
-  return cfg.collapse == Collapse::Greedy ? collapse_greedy<W>(tree, exec) : collapse_sah<W>(tree, cfg, exec);
+  return cfg.collapse == Collapse::Greedy ? collapse_greedy<W>(tree, cfg.pack, exec) : collapse_sah<W>(tree, cfg, exec);
 }
 template WideTree<4> collapse_wide<4>(const Tree&, const LayoutConfig&, Executor&);
 template WideTree<8> collapse_wide<8>(const Tree&, const LayoutConfig&, Executor&);

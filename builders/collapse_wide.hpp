@@ -5,7 +5,10 @@
 //                    binary leaves stay leaves;
 //   collapse=sah     the SAH-optimal collapse by dynamic programming over the binary tree
 //                    (Ylitie, Karras, Laine 2017, section 4.1), which may also merge a
-//                    subtree of up to max_leaf_size triangles into one leaf.
+//                    subtree of up to max_leaf_size triangles into one leaf. A leaf
+//                    costs ci per pack of `pack` triangles it starts (the SIMD kernels
+//                    test four at once, so 1..4 triangles cost the same); pack=1 is the
+//                    paper's cost per triangle.
 // The text form is `NAME[:k=v,...]`, read by the same parameter parser as the stages
 // of a pipeline (core/params.hpp).
 #pragma once
@@ -27,6 +30,7 @@ struct LayoutConfig {
   uint32_t width = 2;                 // 2 (the binary tree), 4 or 8
   Collapse collapse = Collapse::Sah;  // ignored for width 2
   uint32_t max_leaf_size = 8;         // sah: the largest leaf a merge may make
+  uint32_t pack = 4;                  // leaves start at multiples of this; sah: a leaf costs ci per started pack
   float ct = 1.f;                     // sah: cost of a wide-node visit
   float ci = 1.f;                     // sah: cost of one triangle test
 };

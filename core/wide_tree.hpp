@@ -10,9 +10,15 @@
 // tree's own triangle order); an unused slot has count 0 and child kEmptySlot and an
 // empty box (+inf min, -inf max), which no ray enters, so kernels need no mask for it.
 //
+// Leaves start at a multiple of the layout's pack (4 by default): the SIMD kernels test
+// a leaf's triangles four at a time from packs of four stored side by side
+// (TrianglePack4), and the slots past a leaf's count up to the next multiple are
+// padding (kEmptySlot in refs), never tested.
+//
 // Bytes: a WideNode<4> is 128 (96 of boxes, 16 of child words, 16 of counts), a
-// WideNode<8> 256; triangles are stored once more in leaf order, 36 bytes each, beside
-// their 4-byte scene indices, so that a leaf reads consecutive memory.
+// WideNode<8> 256; per triangle slot (padding included) 4 bytes of scene index and the
+// triangle copied in leaf order for the kernels, 40 bytes in a pack (36 of vertices, 4
+// of index), so that a leaf reads consecutive memory.
 #pragma once
 
 #include <cstdint>
@@ -57,9 +63,17 @@ static_assert(sizeof(WideNode<4>) == 128 && sizeof(WideNode<8>) == 256);
 enum class Collapse { Greedy, Sah };
 inline const char* to_string(Collapse c) { return c == Collapse::Greedy ? "greedy" : "sah"; }
 
+// Four triangles side by side: v[k][lane], k = v0.x, v0.y, v0.z, v1.x, ..., v2.z.
+struct alignas(32) TrianglePack4 {
+  float v[9][4];
+  uint32_t id[4];
+};
+static_assert(sizeof(TrianglePack4) == 160);
+
 template <int W>
 struct WideTree {
   static constexpr int kWidth = W;
+  uint32_t pack = 4;               // leaves start at multiples of this (1 or 4)
   // nodes[0] is the root; a child's index is above its parent's. Written once each by
   // the collapse, so not filled on allocation (core/tree.hpp, NoFillAllocator).
   std::vector<WideNode<W>, NoFillAllocator<WideNode<W>>> nodes;
@@ -68,10 +82,11 @@ struct WideTree {
 };
 
 // Bytes a wide tree occupies for traversal: nodes, triangle indices and the triangles
-// copied in leaf order.
+// copied in leaf order (as packs of four where the pack is 4).
 template <int W>
 size_t wide_memory_bytes(const WideTree<W>& t) {
-  return t.nodes.size() * sizeof(WideNode<W>) + t.refs.size() * (sizeof(uint32_t) + sizeof(Triangle));
+  const size_t per_slot = t.pack == 4 ? sizeof(TrianglePack4) / 4 : sizeof(Triangle);
+  return t.nodes.size() * sizeof(WideNode<W>) + t.refs.size() * (sizeof(uint32_t) + per_slot);
 }
 
 }  // namespace bvhlab

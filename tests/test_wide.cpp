@@ -26,7 +26,7 @@ using namespace bvhlab;
 namespace {
 
 const std::vector<std::string> kLayouts = {"bvh4:collapse=greedy", "bvh4:collapse=sah", "bvh8:collapse=greedy",
-                                           "bvh8:collapse=sah"};
+                                           "bvh8:collapse=sah", "bvh8:collapse=sah,pack=1"};
 
 template <int W>
 std::string bytes_of(const WideTree<W>& t) {
@@ -61,8 +61,10 @@ void check_wide(const WideTree<W>& w, const Tree& t, const Scene& s) {
       CHECK(node_box[i].contains(b));
       if (n.is_leaf(k)) {
         REQUIRE(uint64_t(n.child[k]) + n.count[k] <= w.refs.size());
+        CHECK(n.child[k] % w.pack == 0);
         for (uint32_t r = n.child[k]; r < n.child[k] + n.count[k]; ++r) {
           ++slot_used[r];
+          REQUIRE(w.refs[r] != kEmptySlot);
           if (!t.spatial_splits) CHECK(b.contains(s.triangles[w.refs[r]].bounds()));
         }
       } else {
@@ -75,8 +77,12 @@ void check_wide(const WideTree<W>& w, const Tree& t, const Scene& s) {
     CHECK(used >= 1);
   }
   CHECK(std::all_of(reached.begin(), reached.end(), [](int r) { return r == 1; }));
-  CHECK(std::all_of(slot_used.begin(), slot_used.end(), [](int u) { return u == 1; }));
-  std::vector<uint32_t> a = w.refs, b = t.refs;
+  // Every slot in one leaf, or padding (kEmptySlot) that no leaf covers.
+  for (size_t r = 0; r < w.refs.size(); ++r) CHECK(slot_used[r] == (w.refs[r] == kEmptySlot ? 0 : 1));
+  CHECK(w.refs.size() % w.pack == 0);
+  std::vector<uint32_t> a, b = t.refs;
+  for (uint32_t r : w.refs)
+    if (r != kEmptySlot) a.push_back(r);
   std::sort(a.begin(), a.end());
   std::sort(b.begin(), b.end());
   CHECK(a == b);
@@ -126,7 +132,7 @@ TEST_CASE("layouts parse with typed keys and name what is wrong", "[wide]") {
   const Layout l = Layout::parse("bvh8:collapse=greedy");
   CHECK(l.config.width == 8);
   CHECK(l.config.collapse == Collapse::Greedy);
-  CHECK(l.text() == "bvh8:collapse=greedy,max_leaf_size=8,ct=1,ci=1");
+  CHECK(l.text() == "bvh8:collapse=greedy,max_leaf_size=8,pack=4,ct=1,ci=1");
   CHECK(Layout::parse("bvh4").config.collapse == Collapse::Sah);
   CHECK(Layout::parse("bvh2").config.width == 2);
   CHECK_THROWS_WITH(Layout::parse("bvh16"), Catch::Contains("unknown layout 'bvh16'"));
@@ -229,12 +235,15 @@ TEST_CASE("collapse: deterministic bytes, SAH collapse never above greedy's wide
   for (const char* p : {"binned_sah", "lbvh", "embree_medium", "median"}) {
     INFO(p);
     const Tree t = Pipeline::parse(p).run(s, in, exec);
-    const WideTree<8> g = collapse_wide<8>(t, Layout::parse("bvh8:collapse=greedy").config);
-    const WideTree<8> a = collapse_wide<8>(t, Layout::parse("bvh8:collapse=sah").config);
-    const WideTree<8> a2 = collapse_wide<8>(t, Layout::parse("bvh8:collapse=sah").config);
+    // pack=1: the SAH collapse minimizes the wide SAH of metrics/wide_stats.hpp itself.
+    const WideTree<8> g = collapse_wide<8>(t, Layout::parse("bvh8:collapse=greedy,pack=1").config);
+    const WideTree<8> a = collapse_wide<8>(t, Layout::parse("bvh8:collapse=sah,pack=1").config);
+    const WideTree<8> a2 = collapse_wide<8>(t, Layout::parse("bvh8:collapse=sah,pack=1").config);
     CHECK(bytes_of(a) == bytes_of(a2));
     Executor one(1), two(2);
-    CHECK(bytes_of(collapse_wide<8>(t, Layout::parse("bvh8").config, two)) == bytes_of(a));
+    CHECK(bytes_of(collapse_wide<8>(t, Layout::parse("bvh8:pack=1").config, two)) == bytes_of(a));
+    CHECK(bytes_of(collapse_wide<8>(t, Layout::parse("bvh8").config, two)) ==
+          bytes_of(collapse_wide<8>(t, Layout::parse("bvh8").config, one)));
     CHECK(bytes_of(collapse_wide<4>(t, Layout::parse("bvh4:collapse=greedy").config, one)) ==
           bytes_of(collapse_wide<4>(t, Layout::parse("bvh4:collapse=greedy").config, two)));
     const LayoutStats sg = wide_stats(g), sa = wide_stats(a);

@@ -10,9 +10,9 @@
 //   edge function that rounds to exactly 0 is recomputed in double, where the products
 //   of two floats are exact and the sign is therefore right. No epsilon anywhere: an
 //   absolute |det| cutoff (tinybvh, ANCHORS.md) loses hits on small meshes.
-//   The antisymmetry needs the compiler not to contract a*b - c*d into an fma; GCC
-//   contracts only with GNU extensions (-std=gnu++20), and CMakeLists.txt sets
-//   CMAKE_CXX_EXTENSIONS OFF, so -std=c++20 gives -ffp-contract=off. The edge-hitting
+//   The antisymmetry needs the compiler not to contract a*b - c*d into an fma, which
+//   GCC does wherever the target has FMA (-march=native, a kernel's target pragma),
+//   -std=c++20 or not; CMakeLists.txt passes -ffp-contract=off to every file. The edge-hitting
 //   corpus in tests/test_traversal.cpp fails if that ever changes.
 //
 // Boxes: the slab test with the robust far-distance scaling of Ize 2013, "Robust BVH

@@ -93,8 +93,23 @@ WideTraverser<W>::WideTraverser(const WideTree<W>& tree, const Scene& scene, Ker
   fn_ = batch_fn<W>(kernel);
   tris_.reserve(tree.refs.size());
   for (uint32_t id : tree.refs) {
+    if (id == kEmptySlot) {  // padding after a leaf
+      tris_.push_back(Triangle{});
+      continue;
+    }
     BVHLAB_CHECK_LT(id, scene.triangle_count());
     tris_.push_back(scene.triangles[id]);
+  }
+  if (tree.pack == 4) {
+    BVHLAB_CHECK_EQ(tree.refs.size() % 4, size_t(0));
+    packs_.resize(tree.refs.size() / 4);
+    for (size_t q = 0; q < packs_.size(); ++q)
+      for (int lane = 0; lane < 4; ++lane) {
+        const Triangle& t = tris_[4 * q + size_t(lane)];
+        const float* f = &t.v0.x;
+        for (int k = 0; k < 9; ++k) packs_[q].v[k][lane] = f[k];
+        packs_[q].id[lane] = tree.refs[4 * q + size_t(lane)];
+      }
   }
   // Depth (the stack holds at most W-1 deferred children per level) and the structural
   // facts the loop relies on.
@@ -107,6 +122,7 @@ WideTraverser<W>::WideTraverser(const WideTree<W>& tree, const Scene& scene, Ker
       if (n.empty(s)) continue;
       if (n.is_leaf(s)) {
         BVHLAB_CHECK_LE(uint64_t(n.child[s]) + n.count[s], uint64_t(tree.refs.size()));
+        BVHLAB_CHECK_EQ(n.child[s] % tree.pack, 0u);
       } else {
         BVHLAB_CHECK_LT(uint64_t(i), uint64_t(n.child[s]));
         BVHLAB_CHECK_LT(uint64_t(n.child[s]), uint64_t(tree.nodes.size()));
@@ -117,6 +133,7 @@ WideTraverser<W>::WideTraverser(const WideTree<W>& tree, const Scene& scene, Ker
   view_.nodes = tree.nodes.data();
   view_.node_count = tree.nodes.size();
   view_.tris = tris_.data();
+  view_.packs = packs_.empty() ? nullptr : packs_.data();
   view_.ids = tree.refs.data();
   view_.stack_size = (W - 1) * (max_depth + 1) + 1;
 }

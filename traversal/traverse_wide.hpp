@@ -43,7 +43,8 @@ template <int W>
 struct WideView {
   const WideNode<W>* nodes = nullptr;
   size_t node_count = 0;
-  const Triangle* tris = nullptr;
+  const Triangle* tris = nullptr;          // per triangle slot (padding: an unused zero triangle)
+  const TrianglePack4* packs = nullptr;    // per four slots, where the tree's pack is 4
   const uint32_t* ids = nullptr;
   uint32_t stack_size = 1;
 };
@@ -74,6 +75,7 @@ class WideTraverser final : public RayTracer {
   WideBatchFn<W> fn_ = nullptr;
   WideView<W> view_;
   std::vector<Triangle> tris_;
+  std::vector<TrianglePack4> packs_;
 };
 
 // The kernels' entries (traversal/simd/*.cpp); call only what available_kernels lists.

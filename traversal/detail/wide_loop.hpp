@@ -10,7 +10,9 @@
 //
 // BoxTest::test(node, ray, cull, tnear) returns the bit mask of the children whose box
 // the ray enters within [tmin, cull] and writes their entry distances to tnear[0..W),
-// with the arithmetic of intersect_box.
+// with the arithmetic of intersect_box (traversal/detail/wide_lanes.hpp). Where
+// BoxTest::kPacks, BoxTest::leaf<AnyHit>(pack, count, ray, best) tests a pack of four
+// triangles (traversal/detail/tri4_sse.hpp) when the tree has packs.
 // No include guard needed: each ISA file includes it once, in its own namespace scope.
 
 namespace {
@@ -34,13 +36,20 @@ inline bvhlab::Hit wide_trace_one(const bvhlab::WideView<W>& v, const BoxTest& b
   uint32_t cur_child = 0, cur_count = 0;  // the root node
   for (;;) {
     if (cur_count != 0) {
-      const uint32_t end = cur_child + cur_count;
-      for (uint32_t k = cur_child; k < end; ++k) {
-        if constexpr (Count) ++c->tri_tests;
-        float t, u, w;
-        if (intersect_triangle(rp, v.tris[k], best.t, t, u, w) && closer(t, v.ids[k], best)) {
-          best = Hit{v.ids[k], t, u, w};
-          if constexpr (AnyHit) return best;
+      if constexpr (Count) c->tri_tests += cur_count;
+      if (BoxTest::kPacks && v.packs) {
+        // Four at a time from the leaf's packs (its first slot is a multiple of 4).
+        const TrianglePack4* p = v.packs + cur_child / 4;
+        for (uint32_t left = cur_count; left > 0; left -= left < 4 ? left : 4, ++p)
+          if (box.template leaf<AnyHit>(*p, left < 4 ? left : 4, rp, best)) return best;
+      } else {
+        const uint32_t end = cur_child + cur_count;
+        for (uint32_t k = cur_child; k < end; ++k) {
+          float t, u, w;
+          if (intersect_triangle(rp, v.tris[k], best.t, t, u, w) && closer(t, v.ids[k], best)) {
+            best = Hit{v.ids[k], t, u, w};
+            if constexpr (AnyHit) return best;
+          }
         }
       }
     } else {

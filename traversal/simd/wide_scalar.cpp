@@ -1,39 +1,31 @@
-// The scalar wide kernel: the reference every SIMD kernel is tested against. One child
-// box at a time, with intersect_box's arithmetic on the node's structure of arrays.
+// The scalar wide kernel: the reference every SIMD kernel is tested against, one child
+// box and one triangle at a time (the lane policy is a single float).
 #include "traversal/intersect.hpp"
 #include "traversal/traverse_wide.hpp"
 
+#include "traversal/detail/wide_lanes.hpp"
 #include "traversal/detail/wide_loop.hpp"
 
 namespace bvhlab::simd {
 namespace {
 
-struct ScalarBox {
-  struct RayState {
-    const RayPrecomp& r;
-    explicit RayState(const RayPrecomp& rp) : r(rp) {}
-  };
-  template <int W>
-  uint32_t test(const WideNode<W>& n, const RayState& rs, float cull, float* tnear) const {
-    const RayPrecomp& r = rs.r;
-    uint32_t mask = 0;
-    for (int s = 0; s < W; ++s) {
-      float tn = r.tmin, box_far = __builtin_inff();
-      for (int a = 0; a < 3; ++a) {
-        const float* near_row = r.near_off[a] == 0 ? n.lo[a] : n.hi[a];
-        const float* far_row = r.near_off[a] == 0 ? n.hi[a] : n.lo[a];
-        const float nd = (near_row[s] - r.org[a]) * r.inv_dir[a];
-        const float fd = (far_row[s] - r.org[a]) * r.inv_dir[a];
-        tn = nd > tn ? nd : tn;
-        box_far = fd < box_far ? fd : box_far;
-      }
-      box_far *= kBoxFarScale;
-      const float tf = box_far < cull ? box_far : cull;
-      tnear[s] = tn;
-      mask |= uint32_t(tn <= tf) << s;
-    }
-    return mask;
-  }
+struct OneLane {
+  using V = float;
+  static constexpr int N = 1;
+  static V set1(float x) { return x; }
+  static V load(const float* p) { return *p; }
+  static V sub(V a, V b) { return a - b; }
+  static V mul(V a, V b) { return a * b; }
+  static V max(V a, V b) { return a > b ? a : b; }
+  static V min(V a, V b) { return a < b ? a : b; }
+  static void store(float* p, V a) { *p = a; }
+  static uint32_t le_mask(V a, V b) { return a <= b ? 1u : 0u; }
+};
+
+struct ScalarBox : LaneBox<OneLane> {
+  static constexpr bool kPacks = false;
+  template <bool AnyHit>
+  bool leaf(const TrianglePack4&, uint32_t, const RayPrecomp&, Hit&) const { return false; }
 };
 
 }  // namespace

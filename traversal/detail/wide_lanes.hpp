@@ -1,0 +1,53 @@
+// The box test of the wide kernels, written once over a lane policy L (a float, or an
+// SSE, AVX2 or AVX-512 register of floats) that each kernel file defines in its
+// anonymous namespace after its `#pragma GCC target`; see wide_loop.hpp for why. The
+// arithmetic is intersect_box's, lane by lane: (plane - org) * inv_dir per slab, then
+// L::max(n, tn) and L::min(f, far), which take their first operand only when the
+// comparison holds (as maxps/minps do), so a NaN distance leaves the running value alone
+// exactly as the scalar `n > tn ? n : tn`; no fused multiply-add.
+//
+// L provides: V, N (lanes), set1, load (aligned), sub, mul, max, min, store, and
+// le_mask(a, b): bit i set where a[i] <= b[i] (false on NaN).
+// No include guard: each kernel file includes it once.
+
+namespace {
+
+template <class L>
+struct LaneBox {
+  using V = typename L::V;
+  struct RayState {
+    V org[3], inv[3], tmin;
+    int near_row[3], far_row[3];  // row of the node's lo/hi block (lo rows 0..2, hi rows 3..5)
+    explicit RayState(const bvhlab::RayPrecomp& r) {
+      for (int a = 0; a < 3; ++a) {
+        org[a] = L::set1(r.org[a]);
+        inv[a] = L::set1(r.inv_dir[a]);
+        near_row[a] = (r.near_off[a] == 0 ? 0 : 3) + a;
+        far_row[a] = (r.near_off[a] == 0 ? 3 : 0) + a;
+      }
+      tmin = L::set1(r.tmin);
+    }
+  };
+  template <int W>
+  uint32_t test(const bvhlab::WideNode<W>& n, const RayState& rs, float cull, float* tnear) const {
+    static_assert(W % L::N == 0);
+    const float* rows = &n.lo[0][0];  // lo[3][W] then hi[3][W], contiguous
+    const V scale = L::set1(bvhlab::kBoxFarScale), vcull = L::set1(cull);
+    uint32_t mask = 0;
+    for (int h = 0; h < W; h += L::N) {
+      V tn = rs.tmin, box_far = L::set1(__builtin_inff());
+      for (int a = 0; a < 3; ++a) {
+        const V nd = L::mul(L::sub(L::load(rows + rs.near_row[a] * W + h), rs.org[a]), rs.inv[a]);
+        const V fd = L::mul(L::sub(L::load(rows + rs.far_row[a] * W + h), rs.org[a]), rs.inv[a]);
+        tn = L::max(nd, tn);
+        box_far = L::min(fd, box_far);
+      }
+      const V tf = L::min(L::mul(box_far, scale), vcull);
+      L::store(tnear + h, tn);
+      mask |= L::le_mask(tn, tf) << h;
+    }
+    return mask;
+  }
+};
+
+}  // namespace
