@@ -23,6 +23,28 @@ struct WideStackEntry {
   float tnear;
 };
 
+// The triangles of one leaf into best; true when an any-hit query may stop.
+template <class BoxTest, int W, bool AnyHit>
+inline bool test_leaf(const bvhlab::WideView<W>& v, const BoxTest& box, const bvhlab::RayPrecomp& rp, uint32_t first,
+                      uint32_t count, bvhlab::Hit& best) {
+  using namespace bvhlab;
+  if (BoxTest::kPacks && v.packs) {
+    // Four at a time from the leaf's packs (its first slot is a multiple of 4).
+    const TrianglePack4* p = v.packs + first / 4;
+    for (uint32_t left = count; left > 0; left -= left < 4 ? left : 4, ++p)
+      if (box.template leaf<AnyHit>(*p, left < 4 ? left : 4, rp, best)) return true;
+    return false;
+  }
+  for (uint32_t k = first; k < first + count; ++k) {
+    float t, u, w;
+    if (intersect_triangle(rp, v.tris[k], best.t, t, u, w) && closer(t, v.ids[k], best)) {
+      best = Hit{v.ids[k], t, u, w};
+      if constexpr (AnyHit) return true;
+    }
+  }
+  return false;
+}
+
 template <int W, class BoxTest, bool Count, bool AnyHit>
 inline bvhlab::Hit wide_trace_one(const bvhlab::WideView<W>& v, const BoxTest& box, const bvhlab::Ray& ray,
                                   bvhlab::RayCounters* c, WideStackEntry* stack) {
@@ -37,21 +59,7 @@ inline bvhlab::Hit wide_trace_one(const bvhlab::WideView<W>& v, const BoxTest& b
   for (;;) {
     if (cur_count != 0) {
       if constexpr (Count) c->tri_tests += cur_count;
-      if (BoxTest::kPacks && v.packs) {
-        // Four at a time from the leaf's packs (its first slot is a multiple of 4).
-        const TrianglePack4* p = v.packs + cur_child / 4;
-        for (uint32_t left = cur_count; left > 0; left -= left < 4 ? left : 4, ++p)
-          if (box.template leaf<AnyHit>(*p, left < 4 ? left : 4, rp, best)) return best;
-      } else {
-        const uint32_t end = cur_child + cur_count;
-        for (uint32_t k = cur_child; k < end; ++k) {
-          float t, u, w;
-          if (intersect_triangle(rp, v.tris[k], best.t, t, u, w) && closer(t, v.ids[k], best)) {
-            best = Hit{v.ids[k], t, u, w};
-            if constexpr (AnyHit) return best;
-          }
-        }
-      }
+      if (test_leaf<BoxTest, W, AnyHit>(v, box, rp, cur_child, cur_count, best)) return best;
     } else {
       const WideNode<W>& n = v.nodes[cur_child];
       alignas(64) float tn[W];
@@ -59,6 +67,18 @@ inline bvhlab::Hit wide_trace_one(const bvhlab::WideView<W>& v, const BoxTest& b
       if constexpr (Count) {
         ++c->node_visits;
         for (int s = 0; s < W; ++s) c->node_tests += n.empty(s) ? 0u : 1u;
+      }
+      if constexpr (AnyHit) {
+        // Any hit: the leaves among the hit children first, as they can end the query
+        // without another node load.
+        uint32_t leaves = 0;
+        for (int s = 0; s < W; ++s) leaves |= uint32_t(n.count[s] != 0) << s;
+        for (uint32_t m = mask & leaves; m; m &= m - 1) {
+          const int s = __builtin_ctz(m);
+          if constexpr (Count) c->tri_tests += n.count[s];
+          if (test_leaf<BoxTest, W, AnyHit>(v, box, rp, n.child[s], n.count[s], best)) return best;
+        }
+        mask &= ~leaves;
       }
       if (mask != 0) {
         // The hit children, nearest first (equal distances keep slot order).
@@ -74,7 +94,17 @@ inline bvhlab::Hit wide_trace_one(const bvhlab::WideView<W>& v, const BoxTest& b
           }
           order[j] = uint32_t(s);
         }
-        for (int j = k - 1; j > 0; --j) stack[sp++] = {n.child[order[j]], n.count[order[j]], tn[order[j]]};
+        for (int j = k - 1; j > 0; --j) {
+          const uint32_t ch = n.child[order[j]], cnt = n.count[order[j]];
+          // Deferred children are most often visited later; start their loads now.
+          if (cnt == 0) {
+            const char* pn = reinterpret_cast<const char*>(v.nodes + ch);
+            for (int line = 0; line < int(sizeof(WideNode<W>)); line += 64) __builtin_prefetch(pn + line);
+          } else if (v.packs) {
+            __builtin_prefetch(v.packs + ch / 4);
+          }
+          stack[sp++] = {ch, cnt, tn[order[j]]};
+        }
         cur_child = n.child[order[0]];
         cur_count = n.count[order[0]];
         continue;
