@@ -3,11 +3,13 @@
 // every pipeline parsed and every scene resolved before anything is measured, so a
 // typo costs nothing and never fails half-way through a sweep.
 #include <filesystem>
+#include <map>
 #include <iomanip>
 #include <set>
 #include <sstream>
 
 #include "builders/builder.hpp"
+#include "builders/collapse_wide.hpp"
 #include "core/error.hpp"
 #include "core/executor.hpp"
 #include "datasets/scenes.hpp"
@@ -134,6 +136,29 @@ RunConfig read_common(const JsonFields& f) {
   return base;
 }
 
+// Layouts: each text parsed now, and none listed twice under two spellings ("bvh8" and
+// "bvh8:collapse=sah" are one layout, and would be measured twice as two).
+std::vector<std::string> read_layouts(const JsonFields& f) {
+  if (!f.has("layouts")) return {"bvh2"};
+  const std::vector<std::string> texts = f.texts("layouts");
+  if (texts.empty()) throw InputError(f.where("layouts") + ": expected a non-empty list");
+  std::map<std::string, size_t> canonical;
+  for (size_t k = 0; k < texts.size(); ++k) {
+    const std::string where = f.where("layouts[" + std::to_string(k) + "]");
+    Layout l;
+    try {
+      l = Layout::parse(texts[k]);
+    } catch (const InputError& err) {
+      throw InputError(where + ": " + err.what());
+    }
+    const auto [it, fresh] = canonical.emplace(l.text(), k);
+    if (!fresh)
+      throw InputError(where + ": '" + texts[k] + "' is the layout of layouts[" + std::to_string(it->second) + "] ('" +
+                       texts[it->second] + "')");
+  }
+  return texts;
+}
+
 struct SceneFrame {
   std::string scene;     // the scene a tree is built on
   std::string refit_to;  // animation frames: the frame a refit pipeline moves the tree to
@@ -165,7 +190,7 @@ Experiment load_experiment(const std::string& path, const std::vector<std::strin
   if (!j.is_object()) throw InputError(path + ": an experiment is a JSON object");
   const JsonFields f(j, path);
   f.only({"name", "description", "scenes", "pipelines", "threads", "rays", "runs", "primary_width", "epo",
-          "embree_native", "animation"});
+          "embree_native", "animation", "layouts"});
   Experiment e;
   e.path = path;
   e.name = f.text("name", fs::path(path).stem().string());
@@ -181,6 +206,7 @@ Experiment load_experiment(const std::string& path, const std::vector<std::strin
     for (long long t : f.integers("threads", 0, kMaxThreads)) threads.push_back(unsigned(t));
   }
   const std::vector<std::string> pipelines = read_pipelines(f);
+  const std::vector<std::string> layouts = read_layouts(f);
 
   std::vector<SceneFrame> frames;
   const std::vector<std::string> scenes = !scenes_override.empty() ? scenes_override
@@ -210,6 +236,9 @@ Experiment load_experiment(const std::string& path, const std::vector<std::strin
         }
       }
 
+  // A configuration's layouts follow each other with one group number: the runner
+  // builds the tree once per group, and shards split groups, never a group.
+  size_t group = 0;
   for (const SceneFrame& sf : frames)
     for (const auto& p : pipelines)
       for (unsigned t : threads) {
@@ -218,13 +247,18 @@ Experiment load_experiment(const std::string& path, const std::vector<std::strin
         // others are rebuilt on the frame itself (the baseline the refit is judged by);
         // plain scenes are built by every pipeline that needs no target.
         if (refit && sf.refit_to.empty()) continue;
-        RunConfig c = base;
-        c.scene = refit || sf.refit_to.empty() ? sf.scene : sf.refit_to;
-        c.refit_to = refit ? sf.refit_to : "";
-        c.pipeline = p;
-        c.threads = t;
-        c.index = e.runs.size();
-        e.runs.push_back(c);
+        for (const std::string& l : layouts) {
+          RunConfig c = base;
+          c.scene = refit || sf.refit_to.empty() ? sf.scene : sf.refit_to;
+          c.refit_to = refit ? sf.refit_to : "";
+          c.pipeline = p;
+          c.threads = t;
+          c.layout = l;
+          c.group = group;
+          c.index = e.runs.size();
+          e.runs.push_back(c);
+        }
+        ++group;
       }
   if (e.runs.empty()) throw InputError(path + ": the experiment expands to no runs");
   return e;

@@ -37,9 +37,13 @@ std::string fmt_seconds(double s) {
 }  // namespace
 
 Json RunConfig::key() const {
-  return Json{{"scene", scene}, {"pipeline", pipeline}, {"threads", threads}, {"runs", runs},
-              {"rays", rays},   {"width", width},       {"epo", epo},         {"embree_native", embree_native},
-              {"refit_to", refit_to}};
+  Json k{{"scene", scene}, {"pipeline", pipeline}, {"threads", threads}, {"runs", runs},
+         {"rays", rays},   {"width", width},       {"epo", epo},         {"embree_native", embree_native},
+         {"refit_to", refit_to}};
+  // bvh2 was the only layout before the axis existed: leaving it out keeps the ids, and
+  // so the run files, of every experiment written before.
+  if (layout != "bvh2") k["layout"] = layout;
+  return k;
 }
 
 std::string RunConfig::id() const { return hash_hex(fnv1a64(key().dump())); }
@@ -110,7 +114,9 @@ std::optional<Json> earlier_result(const std::string& file, const RunConfig& c) 
 
 // Measures one configuration; the scene stays loaded for the next one, and Embree's
 // native builds (which depend on the scene, threads and runs alone) are timed once per
-// run of the experiment, not once per pipeline. A failure is a result of its own.
+// run of the experiment, not once per pipeline. The tree (its timed builds, checks,
+// metrics and EPO) is built once per group and each layout of the group traces its own
+// rays through it. A failure is a result of its own.
 class ConfigMeasurer {
  public:
   Json measure_one(const RunConfig& c) {
@@ -119,20 +125,26 @@ class ConfigMeasurer {
         loaded_ = load_scene(c.scene, true);
         loaded_name_ = c.scene;
       }
-      Scene target;
-      if (!c.refit_to.empty()) target = load_scene(c.refit_to, true);
-      MeasureSpec m;
-      m.pipeline = c.pipeline;
-      m.threads = c.threads;
-      m.runs = c.runs;
-      m.eval = EvalSpec{c.rays, c.width, c.epo, c.embree_native, ""};
-      if (c.embree_native) {
-        const Scene& on = c.refit_to.empty() ? loaded_ : target;
-        const std::string key = on.name + "|" + std::to_string(c.threads) + "|" + std::to_string(c.runs);
-        if (!native_builds_.count(key)) native_builds_[key] = embree_native_builds(on, c.threads, c.runs);
-        m.native_builds = &native_builds_[key];
+      if (target_name_ != c.refit_to) {
+        target_ = c.refit_to.empty() ? Scene() : load_scene(c.refit_to, true);
+        target_name_ = c.refit_to;
       }
-      return measure(m, loaded_, c.refit_to.empty() ? nullptr : &target).result;
+      if (!built_ || built_group_ != c.group) {
+        built_.reset();
+        built_ = build(c);
+        built_group_ = c.group;
+      }
+      Json r = built_->result;
+      if (!built_->violations.empty()) return r;  // rays through an invalid tree would measure a bug
+      if (!c.rays.empty() || c.layout != "bvh2") {
+        EvalSpec e{c.rays, c.width, false, c.embree_native, ""};
+        e.layout = c.layout;
+        const Pipeline p = Pipeline::parse(c.pipeline);
+        add_evaluation(r, c.refit_to.empty() ? loaded_ : target_, built_->tree, e, r["build"]["threads"].get<unsigned>(),
+                       p.common().ct, p.common().ci);
+        r["build"]["peak_rss_bytes"] = peak_rss_bytes();
+      }
+      return r;
     } catch (const std::exception& err) {
       // One configuration failing (a scene that won't load, a builder that refuses)
       // must not lose the others.
@@ -142,14 +154,33 @@ class ConfigMeasurer {
   }
 
  private:
-  std::string loaded_name_;
-  Scene loaded_;
+  // The build alone: no rays, no layout (EPO is a property of the tree, computed once).
+  Measured build(const RunConfig& c) {
+    MeasureSpec m;
+    m.pipeline = c.pipeline;
+    m.threads = c.threads;
+    m.runs = c.runs;
+    m.eval = EvalSpec{{}, c.width, c.epo, c.embree_native, ""};
+    if (c.embree_native) {
+      const Scene& on = c.refit_to.empty() ? loaded_ : target_;
+      const std::string key = on.name + "|" + std::to_string(c.threads) + "|" + std::to_string(c.runs);
+      if (!native_builds_.count(key)) native_builds_[key] = embree_native_builds(on, c.threads, c.runs);
+      m.native_builds = &native_builds_[key];
+    }
+    return measure(m, loaded_, c.refit_to.empty() ? nullptr : &target_);
+  }
+
+  std::string loaded_name_, target_name_;
+  Scene loaded_, target_;
+  std::optional<Measured> built_;
+  size_t built_group_ = 0;
   std::map<std::string, Json> native_builds_;  // scene|threads|runs -> embree_native block
 };
 
 void print_progress(size_t i, size_t n, const RunConfig& c, double elapsed, size_t measured, double measured_s) {
   const std::string eta = measured ? fmt_seconds(measured_s / double(measured) * double(n - i)) : "?";
-  std::cerr << "\r\033[K[" << i + 1 << "/" << n << "] " << c.scene << "  " << c.pipeline << "  threads "
+  std::cerr << "\r\033[K[" << i + 1 << "/" << n << "] " << c.scene << "  " << c.pipeline
+            << (c.layout == "bvh2" ? "" : "  " + c.layout) << "  threads "
             << (c.threads ? std::to_string(c.threads) : "all") << "  elapsed " << fmt_seconds(elapsed) << "  ETA " << eta
             << std::flush;
 }
@@ -160,11 +191,11 @@ int cmd_run(const std::string& experiment_path, const RunnerOptions& o) {
   const Experiment e = load_experiment(experiment_path, o.scenes);
   std::vector<const RunConfig*> mine;
   for (const RunConfig& c : e.runs)
-    if (c.index % o.shards == o.shard - 1) mine.push_back(&c);
+    if (c.group % o.shards == o.shard - 1) mine.push_back(&c);  // a group's layouts share one build
   if (o.dry_run) {
     for (const RunConfig* c : mine)
-      std::cout << c->index << "  " << c->scene << "  " << c->pipeline << "  threads " << c->threads
-                << (c->refit_to.empty() ? "" : "  refit to " + c->refit_to) << "\n";
+      std::cout << c->index << "  " << c->scene << "  " << c->pipeline << "  threads " << c->threads << "  layout "
+                << c->layout << (c->refit_to.empty() ? "" : "  refit to " + c->refit_to) << "\n";
     std::cout << e.runs.size() << " configurations in " << e.name << "\n";
     return 0;
   }
@@ -193,7 +224,7 @@ int cmd_run(const std::string& experiment_path, const RunnerOptions& o) {
     const auto t0 = std::chrono::steady_clock::now();
     Json r = measurer.measure_one(c);
     if (!r.value("valid", false) || !r.value("valid_hits", true)) ++failed;
-    r["experiment"] = {{"name", e.name}, {"index", c.index}, {"id", c.id()}};
+    r["experiment"] = {{"name", e.name}, {"index", c.index}, {"id", c.id()}, {"layout", c.layout}};
     if (!c.refit_to.empty()) r["experiment"]["refit_to"] = c.refit_to;
     write_json(file, Json{{"tool_version", build_info::kVersion}, {"key", c.key()}, {"result", r}});
     results.push_back(r);

@@ -23,6 +23,8 @@ struct RunConfig {
   bool epo = false;
   bool embree_native = false;
   std::string refit_to;  // animation frames: the frame this run refits to
+  std::string layout = "bvh2";  // what the rays traverse, as the experiment file spells it
+  size_t group = 0;  // configurations differing only in layout share it (one build)
 
   Json key() const;            // the identity written into each run file
   std::string id() const;      // 16 hex digits of the key's hash: the run file's name
@@ -41,7 +43,7 @@ Experiment load_experiment(const std::string& path, const std::vector<std::strin
 struct RunnerOptions {
   std::string out_dir;
   std::vector<std::string> scenes;  // --scene (repeatable): instead of the experiment's
-  unsigned shard = 1, shards = 1;  // --shard I/N: runs whose index % N == I-1
+  unsigned shard = 1, shards = 1;  // --shard I/N: runs whose group % N == I-1
   bool quiet = false;
   bool dry_run = false;  // list the configurations, measure nothing
 };

@@ -44,9 +44,20 @@ double cost_ms(const Json& r) {
   return b.contains("embree_call_ms") ? b["embree_call_ms"]["median"].get<double>() : b["time_ms"]["median"].get<double>();
 }
 
+// The layout a result's rays traversed: as its experiment file spells it, else from
+// its layout block; bvh2 where it traced nothing.
+std::string layout_of(const Json& r) {
+  if (r.contains("experiment") && r["experiment"].contains("layout")) return r["experiment"]["layout"].get<std::string>();
+  if (!r.contains("layout")) return "bvh2";
+  const Json& l = r["layout"];
+  const std::string name = l.value("name", "?");
+  return l.value("width", 2u) == 2 ? name : name + ":collapse=" + l.value("collapse", "?");
+}
+
 struct Row {
   std::vector<std::string> cells;
   std::vector<std::string> sub;  // indented lines under the row
+  bool error = false;            // a failed configuration: its message in the last cell
 };
 
 // The rows of a results list: the baseline of each scene and thread count found first,
@@ -59,6 +70,13 @@ class Table {
       if (r.value("pipeline", "") == baseline_name() && r.contains("sah") && r["build"].contains("embree_call_ms"))
         base_[key_of(r)] = &r;
     head_ = {"scene", "pipeline", "thr", "build ms [min-max]", "Embree call ms", "t/EmbM", "SAH", "SAH/EmbM", ""};
+    std::vector<std::string> layouts;
+    for (const Json& r : results)
+      if (!r.contains("error") && std::find(layouts.begin(), layouts.end(), layout_of(r)) == layouts.end())
+        layouts.push_back(layout_of(r));
+    // One column more only where it tells rows apart: a sweep of one layout reads as before.
+    layouts_ = layouts.size() > 1;
+    if (layouts_) head_.insert(head_.begin() + 2, "layout");
     if (markdown_) {  // a column per ray set, in first-seen order
       head_.pop_back();
       for (const Json& r : results)
@@ -72,6 +90,8 @@ class Table {
 
   void print(std::ostream& os) const { markdown_ ? print_markdown(os) : print_text(os); }
 
+  size_t text_cols() const { return layouts_ ? 3 : 2; }  // scene, pipeline (, layout): left-aligned
+
  private:
   const Json* baseline_of(const Json& r) const {
     auto it = base_.find(key_of(r));
@@ -81,7 +101,9 @@ class Table {
   void add(const Json& r) {
     const std::string scene = r["scene"].value("name", "?");
     if (r.contains("error")) {
-      rows_.push_back({{scene, r.value("pipeline", "?"), "", "error: " + r["error"].get<std::string>()}, {}});
+      Row er{{scene, r.value("pipeline", "?"), "", "error: " + r["error"].get<std::string>()}, {}, true};
+      if (layouts_) er.cells.insert(er.cells.begin() + 2, "");
+      rows_.push_back(std::move(er));
       return;
     }
     const Json* b = baseline_of(r);
@@ -96,6 +118,7 @@ class Table {
                  fixed(r["sah"]["cost"].get<double>(), 2),
                  b ? fixed(r["sah"]["cost"].get<double>() / (*b)["sah"]["cost"].get<double>(), 3) : "-",
                  r.value("valid", true) ? "" : "INVALID"};
+    if (layouts_) row.cells.insert(row.cells.begin() + 2, layout_of(r));
     if (markdown_) {
       if (!r.value("valid", true)) row.cells[1] += " (INVALID)";
       row.cells.pop_back();
@@ -112,7 +135,10 @@ class Table {
   static std::string ray_line(const Json& r, const std::string& set, const Json& s) {
     std::ostringstream line;
     line << std::left << std::setw(8) << set << " nodes/ray " << fixed(s["node_tests"]["mean"].get<double>(), 1)
-         << "  tris/ray " << fixed(s["tri_tests"]["mean"].get<double>(), 1) << "  Mrays/s "
+         << "  tris/ray " << fixed(s["tri_tests"]["mean"].get<double>(), 1);
+    if (s.contains("node_visits")) line << "  visits/ray " << fixed(s["node_visits"]["mean"].get<double>(), 1);
+    if (s.contains("kernel")) line << "  kernel " << s["kernel"].get<std::string>();
+    line << "  Mrays/s "
          << fixed(s["mrays_per_s"].get<double>(), 2) << " (1 thread), "
          << fixed(s.value("mrays_per_s_all_threads", 0.0), 2) << " (all)";
     if (r.contains("embree_native") && r["embree_native"].contains("rays") && r["embree_native"]["rays"].contains(set)) {
@@ -137,6 +163,7 @@ class Table {
               std::to_string(q->value("threads", 0u)), ms3((*q)["build_time_ms"]), "",
               b ? fixed(ms / cost_ms(*b), 2) + "x" : "-", "-", "-", ""},
              {}};
+      if (layouts_) nr.cells.insert(nr.cells.begin() + 2, "");
       nr.cells.resize(head_.size());
       rows_.push_back(std::move(nr));
     }
@@ -149,12 +176,12 @@ class Table {
       os << "\n";
     };
     line(head_);
-    os << "|---|---|";
-    for (size_t c = 2; c < head_.size(); ++c) os << "---:|";
+    os << "|";
+    for (size_t c = 0; c < head_.size(); ++c) os << (c < text_cols() ? "---|" : "---:|");
     os << "\n";
     for (const Row& row : rows_) {
       std::vector<std::string> cells = row.cells;
-      if (cells.size() == 4) cells.resize(head_.size());  // an error row
+      if (row.error) cells.resize(head_.size());
       line(cells);
     }
     os << "\nt/EmbM: the builder's time over embree_medium's rtcBuildBVH call alone, same scene and threads "
@@ -166,11 +193,11 @@ class Table {
     for (size_t c = 0; c < head_.size(); ++c) width[c] = head_[c].size();
     for (const Row& row : rows_)
       for (size_t c = 0; c < row.cells.size() && c < width.size(); ++c)
-        if (!(row.cells.size() == 4 && c == 3)) width[c] = std::max(width[c], row.cells[c].size());
+        if (!(row.error && c + 1 == row.cells.size())) width[c] = std::max(width[c], row.cells[c].size());
     auto print_cells = [&](const std::vector<std::string>& cells) {
       for (size_t c = 0; c < cells.size(); ++c) {
         const bool last = c + 1 == cells.size();
-        if (c < 2) os << std::left << std::setw(int(width[c])) << cells[c];
+        if (c < text_cols()) os << std::left << std::setw(int(width[c])) << cells[c];
         else if (!last) os << std::right << std::setw(int(width[c])) << cells[c];
         else os << cells[c];
         if (!last) os << "  ";
@@ -187,6 +214,7 @@ class Table {
   }
 
   bool markdown_;
+  bool layouts_ = false;
   std::map<SceneKey, const Json*> base_;
   std::vector<std::string> head_, sets_;
   std::vector<Row> rows_;

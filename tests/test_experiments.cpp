@@ -3,6 +3,7 @@
 #include <catch2/catch.hpp>
 
 #include <filesystem>
+#include <functional>
 #include <set>
 #include <nlohmann/json.hpp>
 
@@ -46,6 +47,7 @@ Json strip_timing(Json r) {
       for (const char* f : {"time_ms", "time_ms_single", "time_ms_all_threads", "mrays_per_s", "mrays_per_s_all_threads"})
         s.erase(f);
   r.erase("embree_native");
+  if (r.contains("layout")) r["layout"].erase("collapse_ms");
   return r;
 }
 
@@ -244,6 +246,14 @@ TEST_CASE("experiment mistakes are refused before anything runs, naming file and
       {R"({"scenes": ["proc:single", "nosuch.off"], "pipelines": ["median"]})", "nosuch.off: cannot open"},
       {R"({"scenes": ["proc:random:n=-5"], "pipelines": ["median"]})", "proc:random:n=-5"},
       {R"({"animation": {"scene": "proc:single", "frames": "8"}, "pipelines": ["median"]})", "animation: frames"},
+      {R"({"scenes": ["proc:single"], "pipelines": ["median"], "layouts": ["bvh2", "bvh16"]})",
+       "layouts[1]: layout 'bvh16': unknown layout 'bvh16'"},
+      {R"({"scenes": ["proc:single"], "pipelines": ["median"], "layouts": ["bvh8:collapse=best"]})", "layouts[0]: "},
+      {R"({"scenes": ["proc:single"], "pipelines": ["median"], "layouts": ["bvh2:pack=1"]})", "layouts[0]: "},
+      {R"({"scenes": ["proc:single"], "pipelines": ["median"], "layouts": []})", "layouts: expected a non-empty list"},
+      {R"({"scenes": ["proc:single"], "pipelines": ["median"], "layouts": [8]})", "layouts[0]: expected a string"},
+      {R"({"scenes": ["proc:single"], "pipelines": ["median"], "layouts": ["bvh8", "bvh8:collapse=sah"]})",
+       "layouts[1]: 'bvh8:collapse=sah' is the layout of layouts[0]"},
   };
   int i = 0;
   for (const Case& c : cases) {
@@ -497,4 +507,117 @@ TEST_CASE("plot: single results; sweeps; error bars; clear labels; scaling; refi
       for (const Json& t : panel["yticks"]) CHECK(t.get<double>() >= 0.0);
     }
   }
+}
+
+TEST_CASE("layouts: one result per layout from one build, the layout block and counters, schema, shards",
+          "[experiments][layouts]") {
+  const std::string d = scratch_dir("exp_layouts");
+  const std::string exp = write_file(d, "lay.json", R"({"name": "lay", "scenes": ["proc:random:n=3000"],
+      "pipelines": ["binned_sah", "median"], "layouts": ["bvh2", "bvh8:collapse=greedy"], "threads": [1],
+      "rays": ["primary", "shadow"], "primary_width": 16, "runs": 1})");
+  const CmdResult dry = run_cmd({"run", exp, "--dry-run"});
+  CHECK(dry.out.find("0  proc:random:n=3000  binned_sah  threads 1  layout bvh2\n") != std::string::npos);
+  CHECK(dry.out.find("1  proc:random:n=3000  binned_sah  threads 1  layout bvh8:collapse=greedy\n") != std::string::npos);
+  CHECK(dry.out.find("4 configurations in lay") != std::string::npos);
+
+  const CmdResult r = run_cmd({"run", exp, "--out", d + "/out"});
+  INFO(r.out << r.err);
+  REQUIRE(r.code == 0);
+  const Json all = load(d + "/out/results.json");
+  REQUIRE(all["results"].size() == 4);
+  std::set<std::string> ids;
+  for (size_t k = 0; k < 4; ++k) {
+    const Json& x = all["results"][k];
+    INFO(k);
+    ids.insert(x["experiment"]["id"].get<std::string>());
+    CHECK(x["pipeline"] == (k < 2 ? "binned_sah" : "median"));
+    CHECK(x["experiment"]["layout"] == (k % 2 ? "bvh8:collapse=greedy" : "bvh2"));
+    const Json& l = x["layout"];
+    for (const auto& [name, set] : x["rays"].items()) {
+      INFO(name);
+      CHECK(set["agree_with_reference"] == 1.0);
+      CHECK(set["node_visits"]["mean"].get<double>() > 0.0);
+      CHECK(set["node_visits"]["max"].get<double>() >= set["node_visits"]["p99"].get<double>());
+      if (k % 2 == 0) CHECK(set["kernel"] == "scalar");
+      else CHECK(set["kernel"] != "scalar");  // every x86-64 CPU this builds for has SSE4
+    }
+    if (k % 2 == 0) {
+      CHECK(l["name"] == "bvh2");
+      CHECK(l["width"] == 2);
+      CHECK(l["collapse"] == "none");
+      CHECK(l["nodes"] == x["tree"]["inner"]);
+      CHECK(l["leaves"] == x["tree"]["leaves"]);
+      CHECK(l["fill_rate"] == 1.0);
+      CHECK(l["sah"]["cost"] == x["sah"]["cost"]);
+      CHECK(l["collapse_ms"] == 0.0);
+      continue;
+    }
+    const Json& b = all["results"][k - 1];  // the bvh2 result of the same build
+    CHECK(l["name"] == "bvh8");
+    CHECK(l["width"] == 8);
+    CHECK(l["collapse"] == "greedy");
+    CHECK(l["config"]["collapse"] == "greedy");
+    CHECK(l["config"]["pack"] == "4");
+    CHECK(l["nodes"].get<size_t>() < b["layout"]["nodes"].get<size_t>());
+    CHECK(l["leaves"] == b["layout"]["leaves"]);  // greedy keeps the binary leaves
+    CHECK(l["fill_rate"].get<double>() > 0.0);
+    CHECK(l["fill_rate"].get<double>() <= 1.0);
+    CHECK(l["memory_bytes"].get<size_t>() >= l["nodes"].get<size_t>() * 256);
+    CHECK(l["sah"]["cost"].get<double>() < b["layout"]["sah"]["cost"].get<double>());
+    // Fewer, wider nodes: fewer visits per ray than the binary tree.
+    CHECK(x["rays"]["primary"]["node_visits"]["mean"].get<double>() <
+          b["rays"]["primary"]["node_visits"]["mean"].get<double>());
+    // One build for both layouts: the same timings, tree and hits.
+    CHECK(x["build"]["time_ms"] == b["build"]["time_ms"]);
+    CHECK(x["tree"] == b["tree"]);
+    CHECK(x["sah"] == b["sah"]);
+    for (const char* set : {"primary", "shadow"}) CHECK(x["rays"][set]["hits"] == b["rays"][set]["hits"]);
+  }
+  CHECK(ids.size() == 4);
+  CHECK(r.out.find("layout") != std::string::npos);  // the summary's column
+  CHECK(r.out.find("bvh8:collapse=greedy") != std::string::npos);
+
+  // The schema: these results validate; a layout block or ray set missing a required
+  // field, or a width that is not its name's, does not.
+  const CmdResult v = run_cmd({d + "/out/results.json"}, BVHLAB_SOURCE_DIR "/scripts/validate_results.py");
+  INFO(v.out << v.err);
+  CHECK(v.code == 0);
+  struct Broken {
+    const char* path;
+    std::function<void(Json&)> change;
+  } broken[] = {
+      {"results/1/layout", [](Json& x) { x["layout"].erase("fill_rate"); }},
+      {"results/1/layout", [](Json& x) { x["layout"].erase("memory_bytes"); }},
+      {"results/1/layout/sah", [](Json& x) { x["layout"]["sah"].erase("cost"); }},
+      {"results/1/layout/width", [](Json& x) { x["layout"]["width"] = 4; }},
+      {"results/1/layout/collapse", [](Json& x) { x["layout"]["collapse"] = "none"; }},
+      {"results/0/layout/collapse", [](Json& x) { x["layout"]["collapse"] = "sah"; }},
+      {"results/1/layout/fill_rate", [](Json& x) { x["layout"]["fill_rate"] = 1.5; }},
+      {"results/1/rays/primary", [](Json& x) { x["rays"]["primary"].erase("kernel"); }},
+      {"results/1/rays/shadow", [](Json& x) { x["rays"]["shadow"].erase("node_visits"); }},
+      {"results/1/rays/primary/kernel", [](Json& x) { x["rays"]["primary"]["kernel"] = "neon"; }},
+  };
+  for (const Broken& bk : broken) {
+    Json doc = all;
+    bk.change(doc["results"][bk.path[8] - '0']);
+    const std::string f = write_file(d, "broken.json", doc.dump());
+    const CmdResult bv = run_cmd({f}, BVHLAB_SOURCE_DIR "/scripts/validate_results.py");
+    INFO(bk.path << ": " << bv.out << bv.err);
+    CHECK(bv.code == 1);
+    CHECK(bv.out.find(std::string(bk.path) + ":") != std::string::npos);
+  }
+
+  // Shards split builds, never a build's layouts; merged they are the unsharded run.
+  const CmdResult s1 = run_cmd({"run", exp, "--out", d + "/s1", "--shard", "1/2", "--quiet"});
+  const CmdResult s2 = run_cmd({"run", exp, "--out", d + "/s2", "--shard", "2/2", "--quiet"});
+  REQUIRE(s1.code == 0);
+  REQUIRE(s2.code == 0);
+  const Json r1 = load(d + "/s1/results.json");
+  REQUIRE(r1["results"].size() == 2);
+  CHECK(r1["results"][0]["pipeline"] == "binned_sah");
+  CHECK(r1["results"][1]["pipeline"] == "binned_sah");
+  REQUIRE(run_cmd({"merge", d + "/s1", d + "/s2", "--out", d + "/merged"}).code == 0);
+  const Json merged = load(d + "/merged/results.json");
+  REQUIRE(merged["results"].size() == 4);
+  for (size_t i = 0; i < 4; ++i) CHECK(strip_timing(merged["results"][i]) == strip_timing(all["results"][i]));
 }
