@@ -25,6 +25,11 @@ Charts, each drawn only where the results hold its data (PNG and SVG):
      time per ray, R^2 and Kendall tau per scene (also in metric_summary.json);
   lod_tradeoff_<scene>: for @lod=R scenes, the error (Hausdorff / bbox diagonal, and
      the primary hits that differ) against build time and trace time per ray;
+  layout_width_<scene>_<set>: where the results hold several layout widths
+     (bvh2/bvh4/bvh8), per ray set, nodes entered, box tests and triangle tests per
+     ray and Mrays/s (single thread) against the width, one line per (pipeline,
+     collapse), Embree's native BVH as a reference; the other charts take one result
+     per build (its bvh2 one where there is one), as the layout changes no build;
   advice_<scene> (advice files): predicted total time (build + N x per-ray) against
      the ray count N per pipeline, the asked N and the crossovers marked.
 Every chart skipped is printed with the reason. charts.json (bvhlab.charts/1) lists
@@ -1008,6 +1013,121 @@ def chart_lod(results, o):
         o.save(fig, f"lod_tradeoff_{safe(full)}")
 
 
+# ---------------------------------------------------------------- layouts
+
+def layout_width(r):
+    """The width of what r's rays traversed; results without a layout block traced the
+    binary tree."""
+    return (r.get("layout") or {}).get("width", 2)
+
+
+def layout_variant(r):
+    """What tells apart layouts of one width: the collapse and any other parameter the
+    experiment file set (bvh8:collapse=sah,max_leaf_size=4 -> "sah, max_leaf_size=4")."""
+    lay = r.get("layout") or {}
+    if layout_width(r) == 2:
+        return None
+    text = (r.get("experiment") or {}).get("layout", "")
+    rest = [kv for kv in text.partition(":")[2].split(",") if kv and not kv.startswith("collapse=")]
+    return ", ".join([lay.get("collapse", "?")] + rest)
+
+
+def build_key(r):
+    """Results of one build: the layouts of one (scene, pipeline, threads) configuration."""
+    return (r["scene"]["name"], r["pipeline"], (r.get("build") or {}).get("threads"),
+            (r.get("experiment") or {}).get("name"), (r.get("experiment") or {}).get("refit_to"),
+            json.dumps(r.get("refit"), sort_keys=True))
+
+
+def one_per_build(results):
+    """Each build once: the results of its other layouts repeat its build time and SAH
+    and would stand on one another in the build charts; the bvh2 result where there is
+    one, else the first."""
+    out, index = [], {}
+    for r in results:
+        if r.get("error"):
+            out.append(r)
+            continue
+        k = build_key(r)
+        if k not in index:
+            index[k] = len(out)
+            out.append(r)
+        elif layout_width(r) == 2 and layout_width(out[index[k]]) != 2:
+            out[index[k]] = r
+    return out
+
+
+def layout_lines(rs):
+    """{(pipeline, variant): [(width, result)]}: the wide results of each collapse, each
+    line starting at the pipeline's bvh2 result."""
+    by_pipeline = group_by(rs, lambda r: r["pipeline"])
+    lines = {}
+    for p, prs in by_pipeline.items():
+        binary = [r for r in prs if layout_width(r) == 2][:1]
+        variants = sorted({layout_variant(r) for r in prs if layout_width(r) != 2})
+        for v in variants or [None]:
+            pts = binary + [r for r in prs if layout_width(r) != 2 and layout_variant(r) == v]
+            lines[(p, v)] = sorted(((layout_width(r), r) for r in pts), key=lambda q: q[0])
+    return lines
+
+
+def layout_panels(set_name):
+    def counter(name):
+        return lambda r: ((ray_stats(r, set_name) or {}).get(name) or {}).get("mean")
+    return [(f"nodes entered per {set_name} ray", "node_visits (mean)", counter("node_visits"), None),
+            (f"box tests per {set_name} ray", "node_tests (mean; child boxes tested)", counter("node_tests"), None),
+            (f"triangle tests per {set_name} ray", "tri_tests (mean)", counter("tri_tests"), None),
+            (f"{set_name} rays, 1 thread", "Mrays/s (median, min-max bars)", lambda r: mrays(r, set_name),
+             lambda r: mrays_spread(r, set_name))]
+
+
+def draw_native_rate(ax, rs, set_name):
+    """Embree's native BVH on the same rays, once per scene: a horizontal line."""
+    r = next((r for r in rs if ((r.get("embree_native") or {}).get("rays") or {}).get(set_name)), None)
+    m = r["embree_native"]["rays"][set_name].get("mrays_per_s") if r else None
+    if m:
+        ax.axhline(m, color="tab:red", ls=":", lw=1.2, label="Embree native BVH (rtcCommitScene, medium)")
+
+
+def chart_layouts(results, o):
+    ok = [r for r in results if not r.get("error") and r.get("rays") and "sah" in r and not is_animation(r)]
+    if len({layout_width(r) for r in ok}) < 2:
+        o.skip("layout_width_<scene>_<set>: the results hold one layout width (an experiment's \"layouts\" gives more)")
+        return
+    groups = group_by(ok, lambda r: (r["scene"]["name"], r["build"]["threads"]))
+    multi_threads = len({t for _, t in groups}) > 1
+    for (scene, threads), rs in groups.items():
+        widths = sorted({layout_width(r) for r in rs})
+        if len(widths) < 2:
+            o.skip(f"layout_width_{safe(scene)}: one layout width on this scene")
+            continue
+        lines = layout_lines(rs)
+        colour = colours(p for p, _ in lines)
+        styles = {v: ls for v, ls in zip(sorted({v for _, v in lines}, key=str), ["-", "--", ":", "-."] * 4)}
+        for set_name in ray_sets(rs):
+            panels = layout_panels(set_name)
+            fig, axes = panel_grid(len(panels), 5.4, 4.4, ncols_max=4)
+            for ax, (title, ylabel, fy, fe) in zip(axes, panels):
+                for (p, v), pts in sorted(lines.items(), key=lambda q: (q[0][0], str(q[0][1]))):
+                    pts = [(w, fy(r), fe(r) if fe else (0.0, 0.0)) for w, r in pts if fy(r) is not None]
+                    if not pts:
+                        continue
+                    ax.errorbar([q[0] for q in pts], [q[1] for q in pts],
+                                yerr=[[q[2][0] for q in pts], [q[2][1] for q in pts]] if fe else None,
+                                marker="s" if p.startswith("embree") else "o", ms=4, lw=1.2, capsize=2,
+                                color=colour[p], ls=styles[v], label=p + (f", {v}" if v else ""))
+                if fe:
+                    draw_native_rate(ax, rs, set_name)
+                ax.set_xticks(widths, [str(w) for w in widths])
+                ax.set(title=title, xlabel="width (children per node)", ylabel=ylabel)
+                ax.set_ylim(bottom=0)
+                ax.grid(True, alpha=0.3)
+            tri = rs[0]["scene"]["triangles"]
+            finish_layout(fig, f"Layouts: {set_name} rays against the width, {scene} ({tri:,} triangles), "
+                               f"{threads_text(threads)}\n{o.machine}", axes, legend_cols=4)
+            o.save(fig, f"layout_width_{safe(scene)}_{safe(set_name)}" + (f"_t{threads}" if multi_threads else ""))
+
+
 # ---------------------------------------------------------------- advice
 
 def chart_advice(data, o):
@@ -1067,8 +1187,13 @@ def main():
         o.skip(f"build-time charts of {listed(untimed)}: no timed build (a tree file read by eval); "
                "they are charted where no build time is needed (metric_vs_measurement)")
     if results:
+        builds = one_per_build(results)
+        if len(builds) < len(results):
+            o.skip(f"{len(results) - len(builds)} result(s) in the build charts: each build is charted once (its "
+                   "bvh2 result where there is one); its layouts are compared in layout_width_<scene>_<set>")
         for chart in (chart_speed_quality, chart_sweeps, chart_scaling, chart_refit, chart_metrics, chart_lod):
-            chart(results, o)
+            chart(builds, o)
+        chart_layouts(results, o)
     o.finish()
 
 

@@ -493,6 +493,46 @@ TEST_CASE("plot: single results; sweeps; error bars; clear labels; scaling; refi
           std::string::npos);
   }
 
+  SECTION("layouts: work per ray and Mrays/s against the width per ray set; each build once in the build charts") {
+    const auto [p, c] = run_and_plot("layouts", R"({"name": "layouts", "scenes": ["proc:random:n=3000"],
+        "pipelines": ["binned_sah", "median"], "layouts": ["bvh2", "bvh8:collapse=greedy"], "threads": [1],
+        "rays": ["primary", "shadow"], "primary_width": 16, "runs": 1})");
+    INFO(p.out << p.err);
+    for (const char* set : {"primary", "shadow"}) {
+      const std::string name = std::string("layout_width_proc_random_n_3000_") + set;
+      INFO(name);
+      for (const char* ext : {".png", ".svg"}) CHECK(fs::file_size(d + "/layouts_charts/" + name + ext) > 1000);
+      const Json* lw = chart_named(c, name);
+      REQUIRE(lw);
+      REQUIRE((*lw)["panels"].size() == 4);
+      const char* titles[] = {"nodes entered per ", "box tests per ", "triangle tests per ", ""};
+      for (size_t k = 0; k < 4; ++k) {
+        const Json& panel = (*lw)["panels"][k];
+        CHECK(panel["title"].get<std::string>().find(std::string(titles[k]) + set) == 0);
+        CHECK(panel["xlabel"] == "width (children per node)");
+        CHECK(panel["xticks"] == Json::array({2, 8}));
+        CHECK(panel["series"] == Json::array({"binned_sah, greedy", "median, greedy"}));
+      }
+      CHECK((*lw)["panels"][3]["ylabel"].get<std::string>().find("Mrays/s") == 0);
+      CHECK((*lw)["panels"][3]["errorbars"][0]["y"] == true);
+    }
+    // One point per build, not one per layout of it.
+    const Json* svq = chart_named(c, "speed_vs_quality_proc_random_n_3000");
+    REQUIRE(svq);
+    for (const Json& panel : (*svq)["panels"]) CHECK(panel["point_labels"].size() == 2);
+    CHECK(p.out.find("skipped 2 result(s) in the build charts: each build is charted once") != std::string::npos);
+  }
+
+  SECTION("no layout chart from one width") {
+    const std::string a = d + "/single_layout.json";
+    REQUIRE(run_cmd({"build", "proc:random:n=3000", "--builder", "binned_sah", "--layout", "bvh8", "--json", a,
+                     "--quiet"}).code == 0);
+    const CmdResult one = plot({a}, "single_layout");
+    INFO(one.out << one.err);
+    REQUIRE(one.code == 0);
+    CHECK(one.out.find("skipped layout_width_<scene>_<set>: the results hold one layout width") != std::string::npos);
+  }
+
   SECTION("lod_tradeoff: no negative tick on an error axis") {
     const auto [p, c] = run_and_plot("lod", R"({"name": "lod",
         "scenes": ["proc:sphere:n=3@lod=1", "proc:sphere:n=3@lod=0.5", "proc:sphere:n=3@lod=0.2"],
