@@ -22,6 +22,13 @@ const char* to_string(Kernel k) {
 
 namespace {
 
+// Trees above this prefetch deferred children (WideView::prefetch). A fixed size, not
+// the cache the C library reports: on this project's EPYC VMs sysconf says 508 MiB of
+// L3 for the package while a core complex has 32-96 MiB, and the measured turn-over
+// lies between sponza's 14 MiB tree (prefetch costs 3-5%) and the elephant's 100 MiB
+// (prefetch gains 10-15%).
+constexpr size_t kPrefetchTreeBytes = size_t(32) << 20;
+
 bool cpu_has(Kernel k) {
   __builtin_cpu_init();
   switch (k) {
@@ -136,6 +143,8 @@ WideTraverser<W>::WideTraverser(const WideTree<W>& tree, const Scene& scene, Ker
   view_.packs = packs_.empty() ? nullptr : packs_.data();
   view_.ids = tree.refs.data();
   view_.stack_size = (W - 1) * (max_depth + 1) + 1;
+  const size_t bytes = tree.nodes.size() * sizeof(WideNode<W>) + packs_.size() * sizeof(TrianglePack4);
+  view_.prefetch = bytes > kPrefetchTreeBytes;
 }
 
 template <int W>

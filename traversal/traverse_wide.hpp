@@ -47,6 +47,10 @@ struct WideView {
   const TrianglePack4* packs = nullptr;    // per four slots, where the tree's pack is 4
   const uint32_t* ids = nullptr;
   uint32_t stack_size = 1;
+  // Prefetch deferred children: pays where the tree does not fit the cache (the
+  // 1.4M-triangle elephant: +10-15% on incoherent rays) and costs a few percent where
+  // it does (sponza's 262k triangles), so only big trees do it (traverse_wide.cpp).
+  bool prefetch = false;
 };
 
 // One kernel's batch entry: rays[0..n) into hits (and counters when not null).

@@ -21,7 +21,7 @@ struct AvxLanes {
 
 // The kernels' box test: boxes on eight lanes, triangles four at a time.
 template <class Mask>
-struct AvxBox : LaneBox<AvxLanes<Mask>> {
+struct AvxBox : LaneBox<AvxLanes<Mask>, 8> {
   static constexpr bool kPacks = true;
   template <bool AnyHit>
   bool leaf(const bvhlab::TrianglePack4& p, uint32_t n, const bvhlab::RayPrecomp& r, bvhlab::Hit& best) const {

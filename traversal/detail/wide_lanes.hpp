@@ -12,33 +12,34 @@
 
 namespace {
 
-template <class L>
+template <class L, int W>
 struct LaneBox {
+  static_assert(W % L::N == 0);
   using V = typename L::V;
   struct RayState {
     V org[3], inv[3], tmin;
-    int near_row[3], far_row[3];  // row of the node's lo/hi block (lo rows 0..2, hi rows 3..5)
+    // Offsets, in floats, of the near and far plane rows of each axis in a node's box
+    // block (lo[3][W] then hi[3][W]), fixed per ray by the signs of its direction.
+    ptrdiff_t near_at[3], far_at[3];
     explicit RayState(const bvhlab::RayPrecomp& r) {
       for (int a = 0; a < 3; ++a) {
         org[a] = L::set1(r.org[a]);
         inv[a] = L::set1(r.inv_dir[a]);
-        near_row[a] = (r.near_off[a] == 0 ? 0 : 3) + a;
-        far_row[a] = (r.near_off[a] == 0 ? 3 : 0) + a;
+        near_at[a] = ptrdiff_t((r.near_off[a] == 0 ? 0 : 3) + a) * W;
+        far_at[a] = ptrdiff_t((r.near_off[a] == 0 ? 3 : 0) + a) * W;
       }
       tmin = L::set1(r.tmin);
     }
   };
-  template <int W>
   uint32_t test(const bvhlab::WideNode<W>& n, const RayState& rs, float cull, float* tnear) const {
-    static_assert(W % L::N == 0);
     const float* rows = &n.lo[0][0];  // lo[3][W] then hi[3][W], contiguous
     const V scale = L::set1(bvhlab::kBoxFarScale), vcull = L::set1(cull);
     uint32_t mask = 0;
     for (int h = 0; h < W; h += L::N) {
       V tn = rs.tmin, box_far = L::set1(__builtin_inff());
       for (int a = 0; a < 3; ++a) {
-        const V nd = L::mul(L::sub(L::load(rows + rs.near_row[a] * W + h), rs.org[a]), rs.inv[a]);
-        const V fd = L::mul(L::sub(L::load(rows + rs.far_row[a] * W + h), rs.org[a]), rs.inv[a]);
+        const V nd = L::mul(L::sub(L::load(rows + rs.near_at[a] + h), rs.org[a]), rs.inv[a]);
+        const V fd = L::mul(L::sub(L::load(rows + rs.far_at[a] + h), rs.org[a]), rs.inv[a]);
         tn = L::max(nd, tn);
         box_far = L::min(fd, box_far);
       }

@@ -96,12 +96,15 @@ inline bvhlab::Hit wide_trace_one(const bvhlab::WideView<W>& v, const BoxTest& b
         }
         for (int j = k - 1; j > 0; --j) {
           const uint32_t ch = n.child[order[j]], cnt = n.count[order[j]];
-          // Deferred children are most often visited later; start their loads now.
-          if (cnt == 0) {
-            const char* pn = reinterpret_cast<const char*>(v.nodes + ch);
-            for (int line = 0; line < int(sizeof(WideNode<W>)); line += 64) __builtin_prefetch(pn + line);
-          } else if (v.packs) {
-            __builtin_prefetch(v.packs + ch / 4);
+          // Deferred children are most often visited later: on a tree beyond the last
+          // cache level, start their loads now (WideView::prefetch).
+          if (v.prefetch) {
+            if (cnt == 0) {
+              const char* pn = reinterpret_cast<const char*>(v.nodes + ch);
+              for (int line = 0; line < int(sizeof(WideNode<W>)); line += 64) __builtin_prefetch(pn + line);
+            } else if (v.packs) {
+              __builtin_prefetch(v.packs + ch / 4);
+            }
           }
           stack[sp++] = {ch, cnt, tn[order[j]]};
         }

@@ -22,7 +22,8 @@ struct OneLane {
   static uint32_t le_mask(V a, V b) { return a <= b ? 1u : 0u; }
 };
 
-struct ScalarBox : LaneBox<OneLane> {
+template <int W>
+struct ScalarBox : LaneBox<OneLane, W> {
   static constexpr bool kPacks = false;
   template <bool AnyHit>
   bool leaf(const TrianglePack4&, uint32_t, const RayPrecomp&, Hit&) const { return false; }
@@ -31,10 +32,10 @@ struct ScalarBox : LaneBox<OneLane> {
 }  // namespace
 
 void trace_scalar4(const WideView<4>& v, const Ray* rays, size_t n, Query q, Hit* hits, RayCounters* c) {
-  wide_trace_batch<4, ScalarBox>(v, rays, n, q, hits, c);
+  wide_trace_batch<4, ScalarBox<4>>(v, rays, n, q, hits, c);
 }
 void trace_scalar8(const WideView<8>& v, const Ray* rays, size_t n, Query q, Hit* hits, RayCounters* c) {
-  wide_trace_batch<8, ScalarBox>(v, rays, n, q, hits, c);
+  wide_trace_batch<8, ScalarBox<8>>(v, rays, n, q, hits, c);
 }
 
 }  // namespace bvhlab::simd

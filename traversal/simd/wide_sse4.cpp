@@ -29,7 +29,8 @@ struct SseLanes {
   static uint32_t le_mask(V a, V b) { return uint32_t(_mm_movemask_ps(_mm_cmple_ps(a, b))); }
 };
 
-struct SseBox : LaneBox<SseLanes> {
+template <int W>
+struct SseBox : LaneBox<SseLanes, W> {
   static constexpr bool kPacks = true;
   template <bool AnyHit>
   bool leaf(const TrianglePack4& p, uint32_t n, const RayPrecomp& r, Hit& best) const {
@@ -40,10 +41,10 @@ struct SseBox : LaneBox<SseLanes> {
 }  // namespace
 
 void trace_sse4_4(const WideView<4>& v, const Ray* rays, size_t n, Query q, Hit* hits, RayCounters* c) {
-  wide_trace_batch<4, SseBox>(v, rays, n, q, hits, c);
+  wide_trace_batch<4, SseBox<4>>(v, rays, n, q, hits, c);
 }
 void trace_sse4_8(const WideView<8>& v, const Ray* rays, size_t n, Query q, Hit* hits, RayCounters* c) {
-  wide_trace_batch<8, SseBox>(v, rays, n, q, hits, c);
+  wide_trace_batch<8, SseBox<8>>(v, rays, n, q, hits, c);
 }
 
 }  // namespace bvhlab::simd
