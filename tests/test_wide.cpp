@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cstring>
+#include <filesystem>
 #include <string>
 #include <vector>
 
@@ -19,6 +20,7 @@
 #include "traversal/reference.hpp"
 #include "traversal/traverse.hpp"
 #include "traversal/traverse_wide.hpp"
+#include "cli_helpers.hpp"
 #include "test_trees.hpp"
 
 using namespace bvhlab;
@@ -269,4 +271,45 @@ TEST_CASE("collapse: deterministic bytes, SAH collapse never above greedy's wide
   REQUIRE(w.nodes.size() == 1);
   CHECK(w.nodes[0].count[0] == 1);
   CHECK(w.nodes[0].empty(1));
+}
+
+TEST_CASE("eval --layout/--kernel: the kernel named in the result ran, forced kernels give the same hits, bad "
+          "layouts and kernels are one-line usage errors",
+          "[wide][cli]") {
+  using test::run_cmd;
+  const std::string dir = test::scratch_dir("wide_cli");
+  const std::string tree = dir + "/t.bvh";
+  REQUIRE(run_cmd({"build", "cgal:bunny00", "--builder", "binned_sah", "--tree", tree, "--quiet"}).code == 0);
+  auto eval = [&](const std::string& layout, const std::string& kernel, const std::string& json) {
+    std::vector<std::string> a{"eval", "cgal:bunny00", "--tree", tree, "--layout", layout, "--rays", "primary,shadow",
+                               "--width", "48", "--no-embree", "--exact-rays", "0", "--json", json, "--quiet"};
+    if (!kernel.empty()) a.insert(a.end(), {"--kernel", kernel});
+    return run_cmd(a);
+  };
+  // What a CPU without AVX2 runs (sse4), and without SSE4.1 (scalar), against the default.
+  std::vector<std::string> kernels;
+  for (Kernel k : available_kernels(8)) kernels.push_back(to_string(k));
+  std::vector<nlohmann::json> results;
+  for (const std::string& k : kernels) {
+    INFO(k);
+    const std::string json = dir + "/" + k + ".json";
+    const test::CmdResult r = eval("bvh8", k, json);
+    REQUIRE(r.code == 0);
+    results.push_back(nlohmann::json::parse(test::slurp(json)));
+    CHECK(results.back()["rays"]["primary"]["kernel"] == k);
+    CHECK(results.back()["layout"]["width"] == 8);
+  }
+  for (const nlohmann::json& j : results)
+    for (const char* set : {"primary", "shadow"}) {
+      CHECK(j["rays"][set]["hits"] == results[0]["rays"][set]["hits"]);
+      CHECK(j["rays"][set]["tri_tests"]["mean"] == results[0]["rays"][set]["tri_tests"]["mean"]);
+      CHECK(j["rays"][set]["node_visits"]["mean"] == results[0]["rays"][set]["node_visits"]["mean"]);
+    }
+  const test::CmdResult bad_layout = eval("bvh16", "", dir + "/x.json");
+  CHECK(bad_layout.code == 2);
+  CHECK(bad_layout.err.find("bvh16") != std::string::npos);
+  const test::CmdResult bad_kernel = eval("bvh4", "avx2", dir + "/x.json");
+  CHECK(bad_kernel.code == 2);
+  CHECK(bad_kernel.err.find("avx2") != std::string::npos);
+  CHECK_FALSE(std::filesystem::exists(dir + "/x.json"));
 }
