@@ -13,8 +13,10 @@
 #include <iostream>
 #include <map>
 #include <sstream>
+#include <variant>
 
 #include "builders/builder.hpp"
+#include "builders/collapse_wide.hpp"
 #include "core/child_process.hpp"
 #include "core/error.hpp"
 #include "core/tree_io.hpp"
@@ -25,6 +27,7 @@
 #include "traversal/rays.hpp"
 #include "traversal/reference.hpp"
 #include "traversal/traverse.hpp"
+#include "traversal/traverse_wide.hpp"
 
 namespace bvhlab {
 namespace {
@@ -82,6 +85,50 @@ Json judge_hits(const Scene& scene, const Tree& tree, const std::vector<Ray>& ra
   return out;
 }
 
+// The same rays through the 4- and 8-wide collapses of `tree`, each with the kernel
+// pick_kernel picks on this CPU. Every layout must give the binary kernel's closest
+// hits, so a layout whose hits equal bvh2's (judged already) is as right as they are;
+// only where they differ is it judged against the reference, which is costly. Adds
+// {"bvh4": {...}, "bvh8": {...}} to `out` and returns the first wrong layout's
+// message, or empty.
+std::string trace_layouts(Json& out, const Scene& scene, const Tree& tree, const std::vector<Ray>& rays,
+                          const std::vector<Hit>& binary, Executor& exec, const std::function<void(const Json&)>& say) {
+  std::string wrong;
+  for (const char* name : {"bvh4", "bvh8"}) {
+    const Layout l = Layout::parse(name);
+    const Kernel k = pick_kernel(int(l.config.width), "");
+    say({{"phase", std::string("collapse ") + name}});
+    const auto t0 = std::chrono::steady_clock::now();
+    AnyWideTree wide = collapse_any(tree, l.config, exec);
+    say({{"phase", std::string("trace ") + name + " (" + to_string(k) + ")"}});
+    std::vector<Hit> hits(rays.size());
+    std::visit(
+        [&](const auto& w) {
+          using T = std::decay_t<decltype(w)>;
+          const WideTraverser<T::kWidth> trav(w, scene, k);
+          // On all threads: a 10^6-way tie makes every ray test every triangle, and
+          // the binary pass has paid that once already.
+          trav.trace_parallel(rays, Query::ClosestHit, hits, exec);
+        },
+        wide);
+    uint64_t differ = 0;
+    for (size_t i = 0; i < rays.size(); ++i) differ += hits[i].tri != binary[i].tri || hits[i].t != binary[i].t;
+    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    Json lj{{"kernel", to_string(k)}, {"differ_from_bvh2", differ}, {"outcome", "ok"}, {"ms", ms}};
+    if (differ) {
+      say({{"phase", std::string("reference ") + name}});
+      const Json judged = judge_hits(scene, tree, rays, hits, exec, say);
+      lj["outcome"] = judged["outcome"];
+      if (judged.contains("message")) {
+        lj["message"] = judged["message"];
+        if (wrong.empty()) wrong = std::string(name) + " (" + to_string(k) + " kernel): " + judged["message"].get<std::string>();
+      }
+    }
+    out["layouts"][name] = std::move(lj);
+  }
+  return wrong;
+}
+
 void run_case(int fd, const std::string& scene_arg, const std::string& pipeline_text, unsigned threads) {
   auto say = [fd](const Json& j) {
     const std::string line = j.dump() + "\n";
@@ -117,6 +164,11 @@ void run_case(int fd, const std::string& scene_arg, const std::string& pipeline_
     say({{"phase", "reference"}});
     Json out = judge_hits(scene, tree, rays, hits, exec, say);
     out["build_ms"] = ms;
+    const std::string wide_wrong = trace_layouts(out, scene, tree, rays, hits, exec, say);
+    if (out["outcome"] == "ok" && !wide_wrong.empty()) {
+      out["outcome"] = "wrong-hits";
+      out["message"] = wide_wrong;
+    }
     say(out);
   } catch (const InputError& e) {
     say({{"outcome", "clear-error"}, {"message", e.what()}});

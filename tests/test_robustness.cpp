@@ -24,6 +24,7 @@
 #include "traversal/exact.hpp"
 #include "traversal/rays.hpp"
 #include "traversal/traverse.hpp"
+#include "traversal/traverse_wide.hpp"
 
 using namespace bvhlab;
 using bvhlab::test::run_cmd;
@@ -392,6 +393,17 @@ TEST_CASE("bvhlab stress on a corpus subset: no crash, timeout or invariant viol
     INFO(c.dump());
     const std::string oc = c["outcome"].get<std::string>();
     CHECK((oc == "ok" || oc == "clear-error"));
+    if (oc != "ok") continue;
+    // The same rays through both wide layouts, with the kernel this CPU runs: the
+    // binary kernel's closest hits, ray for ray.
+    for (const char* layout : {"bvh4", "bvh8"}) {
+      INFO(layout);
+      REQUIRE(c["layouts"].contains(layout));
+      const nlohmann::json& l = c["layouts"][layout];
+      CHECK(l["outcome"] == "ok");
+      CHECK(l["kernel"] == bvhlab::to_string(bvhlab::pick_kernel(layout[3] - '0', "")));
+      CHECK(l["differ_from_bvh2"] == 0);
+    }
   }
   CHECK(slurp(d + "/stress.md").find("| scene | what it tests |") == 0);
 }
