@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <filesystem>
+#include <map>
 
 #include <nlohmann/json.hpp>
 
@@ -123,4 +124,42 @@ TEST_CASE("cli: running out of memory names the stage, pipeline and scene, exit 
         std::string::npos);
   CHECK(r.err.find("internal error") == std::string::npos);
 #endif
+}
+
+TEST_CASE("cli: builders lists the layouts with their parameters, as text and JSON", "[cli][layouts]") {
+  const CmdResult t = run_cmd({"builders"});
+  REQUIRE(t.code == 0);
+  for (const char* name : {"layout  bvh2\n", "layout  bvh4\n", "layout  bvh8\n"}) CHECK(t.out.find(name) != std::string::npos);
+  CHECK(t.out.find("range sah|greedy") != std::string::npos);
+  const CmdResult j = run_cmd({"builders", "--json"});
+  REQUIRE(j.code == 0);
+  const nlohmann::json all = nlohmann::json::parse(j.out);
+  for (const auto& s : all["stages"]) CHECK(s["kind"] != "layout");  // stages stay pipeline stages
+  const auto& layouts = all["layouts"];
+  REQUIRE(layouts.size() == 3);
+  const unsigned widths[] = {2, 4, 8};
+  for (size_t k = 0; k < 3; ++k) {
+    const auto& l = layouts[k];
+    INFO(l.dump());
+    CHECK(l["name"] == "bvh" + std::to_string(widths[k]));
+    CHECK(l["kind"] == "layout");
+    CHECK(l["width"] == widths[k]);
+    CHECK_FALSE(l["summary"].get<std::string>().empty());
+    if (k == 0) {
+      CHECK(l["params"].empty());  // the binary tree as built: nothing to choose
+      continue;
+    }
+    std::map<std::string, nlohmann::json> p;
+    for (const auto& q : l["params"]) p[q["name"].get<std::string>()] = q;
+    REQUIRE(p.size() == 5);
+    CHECK(p["collapse"]["type"] == "choice");
+    CHECK(p["collapse"]["default"] == "sah");
+    CHECK(p["collapse"]["range"] == "sah|greedy");
+    CHECK(p["max_leaf_size"]["type"] == "integer");
+    CHECK(p["max_leaf_size"]["range"] == "1..255");
+    CHECK(p["pack"]["default"] == "4");
+    CHECK(p["pack"]["range"] == "4|1");
+    CHECK(p["ct"]["type"] == "number");
+    CHECK(p["ci"]["type"] == "number");
+  }
 }
