@@ -654,26 +654,13 @@ TEST_CASE("evaluate: every field on a small scene, and an empty scene", "[traver
 
 TEST_CASE("every registered builder, alone and with each pass: traversal equals brute force on the shared scenes",
           "[traversal][builders]") {
-  // Every builder, and every builder followed by each pass that keeps the scene (a pass
-  // that moves the tree to another scene needs one): a new stage is checked by
-  // registering it.
-  std::vector<std::string> builders;
-  for (const std::string& b : Registry::instance().builder_names()) {
-    builders.push_back(b);
-    for (const RegistryEntry& e : Registry::instance().entries())
-      if (e.is_pass() && !e.needs_target_scene) builders.push_back(b + "+" + e.name);
-  }
+  const std::vector<std::string> builders = bvhlab::test::every_pipeline();
   std::vector<std::string> scenes = default_scenes();
   for (const char* p : {"proc:grid:n=4", "proc:single", "proc:identical:n=50", "proc:degenerate:n=300",
                         "proc:teapot_in_stadium:n=10"})
     scenes.push_back(p);
   Executor exec(2);
-  RaySetOptions opt;
-  opt.width = 24;
-  opt.height = 16;
-  opt.diffuse_per_hit = 1;
-  opt.ao_per_hit = 1;
-  opt.random_count = 256;
+  const RaySetOptions opt = bvhlab::test::small_rays();
   for (const std::string& name : scenes) {
     INFO(name);
     const Scene s = load_scene(name, true);  // a scene that fails to load fails the test

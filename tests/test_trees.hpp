@@ -6,10 +6,13 @@
 #include <initializer_list>
 #include <cstdint>
 #include <utility>
+#include <string>
 #include <vector>
 
+#include "builders/builder.hpp"
 #include "core/scene.hpp"
 #include "core/tree.hpp"
+#include "traversal/rays.hpp"
 
 namespace bvhlab::test {
 
@@ -118,6 +121,30 @@ inline Scene grid_scene(int n, float scale, Vec3 offset) {
       }
     }
   return scene_of(tris);
+}
+
+// Small ray sets of every kind, for the loops over every builder and layout.
+inline RaySetOptions small_rays() {
+  RaySetOptions opt;
+  opt.width = 24;
+  opt.height = 16;
+  opt.diffuse_per_hit = 1;
+  opt.ao_per_hit = 1;
+  opt.random_count = 256;
+  return opt;
+}
+
+// Every registered builder, and every builder followed by each pass that keeps the
+// scene (a pass that moves the tree to another scene needs one): the loops over it check
+// a new stage by its registration alone.
+inline std::vector<std::string> every_pipeline() {
+  std::vector<std::string> out;
+  for (const std::string& b : Registry::instance().builder_names()) {
+    out.push_back(b);
+    for (const RegistryEntry& e : Registry::instance().entries())
+      if (e.is_pass() && !e.needs_target_scene) out.push_back(b + "+" + e.name);
+  }
+  return out;
 }
 
 }  // namespace bvhlab::test

@@ -118,16 +118,6 @@ void check_same_hits(const WideTree<W>& w, const Tree& t, const Scene& s, const 
   }
 }
 
-RaySetOptions small_rays() {
-  RaySetOptions opt;
-  opt.width = 24;
-  opt.height = 16;
-  opt.diffuse_per_hit = 1;
-  opt.ao_per_hit = 1;
-  opt.random_count = 256;
-  return opt;
-}
-
 }  // namespace
 
 TEST_CASE("layouts parse with typed keys and name what is wrong", "[wide]") {
@@ -149,18 +139,13 @@ TEST_CASE("layouts parse with typed keys and name what is wrong", "[wide]") {
 TEST_CASE("every registered builder and pass, every layout and kernel: the binary kernel's hits bit for bit, "
           "and brute force's",
           "[wide][builders]") {
-  std::vector<std::string> pipelines;
-  for (const std::string& b : Registry::instance().builder_names()) {
-    pipelines.push_back(b);
-    for (const RegistryEntry& e : Registry::instance().entries())
-      if (e.is_pass() && !e.needs_target_scene) pipelines.push_back(b + "+" + e.name);
-  }
+  const std::vector<std::string> pipelines = test::every_pipeline();
   Executor exec(2);
   for (const char* name : {"cgal:bunny00", "cgal:fandisk", "proc:teapot_in_stadium:n=10", "proc:identical:n=50",
                            "proc:single"}) {
     const Scene s = load_scene(name, true);
     const BuildInput in = make_build_input(s);
-    const auto sets = make_ray_sets(s, ray_set_names(), small_rays());
+    const auto sets = make_ray_sets(s, ray_set_names(), test::small_rays());
     for (const std::string& p : pipelines) {
       const Tree t = Pipeline::parse(p).run(s, in, exec);
       REQUIRE(check_tree(t, s).empty());

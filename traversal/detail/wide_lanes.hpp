@@ -6,8 +6,9 @@
 // comparison holds (as maxps/minps do), so a NaN distance leaves the running value alone
 // exactly as the scalar `n > tn ? n : tn`; no fused multiply-add.
 //
-// L provides: V, N (lanes), set1, load (aligned), sub, mul, max, min, store, and
-// le_mask(a, b): bit i set where a[i] <= b[i] (false on NaN).
+// L provides: V, N (lanes), set1, load (aligned), sub, mul, max, min, store,
+// le_mask(a, b): bit i set where a[i] <= b[i] (false on NaN); and the leaf test: kPacks
+// (whether it tests packs of four) and leaf<AnyHit>(pack, count, ray, best).
 // No include guard: each kernel file includes it once.
 
 namespace {
@@ -16,6 +17,11 @@ template <class L, int W>
 struct LaneBox {
   static_assert(W % L::N == 0);
   using V = typename L::V;
+  static constexpr bool kPacks = L::kPacks;
+  template <bool AnyHit>
+  bool leaf(const bvhlab::TrianglePack4& p, uint32_t n, const bvhlab::RayPrecomp& r, bvhlab::Hit& best) const {
+    return L::template leaf<AnyHit>(p, n, r, best);
+  }
   struct RayState {
     V org[3], inv[3], tmin;
     // Offsets, in floats, of the near and far plane rows of each axis in a node's box

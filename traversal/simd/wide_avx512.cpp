@@ -14,7 +14,7 @@
 #include "traversal/detail/tri4_sse.hpp"
 #include "traversal/detail/wide_lanes.hpp"
 #include "traversal/detail/wide_loop.hpp"
-#include "traversal/detail/avx_lanes.hpp"
+#include "traversal/detail/simd_lanes.hpp"
 
 namespace bvhlab::simd {
 namespace {
@@ -26,7 +26,7 @@ struct Avx512Mask {
 }  // namespace
 
 void trace_avx512_8(const WideView<8>& v, const Ray* rays, size_t n, Query q, Hit* hits, RayCounters* c) {
-  wide_trace_batch<8, AvxBox<Avx512Mask>>(v, rays, n, q, hits, c);
+  wide_trace_batch<8, LaneBox<SimdLanes<__m256, Avx512Mask>, 8>>(v, rays, n, q, hits, c);
 }
 
 }  // namespace bvhlab::simd

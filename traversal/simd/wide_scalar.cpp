@@ -20,22 +20,18 @@ struct OneLane {
   static V min(V a, V b) { return a < b ? a : b; }
   static void store(float* p, V a) { *p = a; }
   static uint32_t le_mask(V a, V b) { return a <= b ? 1u : 0u; }
-};
-
-template <int W>
-struct ScalarBox : LaneBox<OneLane, W> {
-  static constexpr bool kPacks = false;
+  static constexpr bool kPacks = false;  // the reference tests triangle by triangle
   template <bool AnyHit>
-  bool leaf(const TrianglePack4&, uint32_t, const RayPrecomp&, Hit&) const { return false; }
+  static bool leaf(const TrianglePack4&, uint32_t, const RayPrecomp&, Hit&) { return false; }
 };
 
 }  // namespace
 
 void trace_scalar4(const WideView<4>& v, const Ray* rays, size_t n, Query q, Hit* hits, RayCounters* c) {
-  wide_trace_batch<4, ScalarBox<4>>(v, rays, n, q, hits, c);
+  wide_trace_batch<4, LaneBox<OneLane, 4>>(v, rays, n, q, hits, c);
 }
 void trace_scalar8(const WideView<8>& v, const Ray* rays, size_t n, Query q, Hit* hits, RayCounters* c) {
-  wide_trace_batch<8, ScalarBox<8>>(v, rays, n, q, hits, c);
+  wide_trace_batch<8, LaneBox<OneLane, 8>>(v, rays, n, q, hits, c);
 }
 
 }  // namespace bvhlab::simd

@@ -11,32 +11,16 @@
 #include "traversal/detail/tri4_sse.hpp"
 #include "traversal/detail/wide_lanes.hpp"
 #include "traversal/detail/wide_loop.hpp"
+#include "traversal/detail/simd_lanes.hpp"
 
 namespace bvhlab::simd {
 namespace {
 
-// maxps(a, b) = a > b ? a : b and minps(a, b) = a < b ? a : b, as wide_lanes.hpp needs.
-struct SseLanes {
-  using V = __m128;
-  static constexpr int N = 4;
-  static V set1(float x) { return _mm_set1_ps(x); }
-  static V load(const float* p) { return _mm_load_ps(p); }
-  static V sub(V a, V b) { return _mm_sub_ps(a, b); }
-  static V mul(V a, V b) { return _mm_mul_ps(a, b); }
-  static V max(V a, V b) { return _mm_max_ps(a, b); }
-  static V min(V a, V b) { return _mm_min_ps(a, b); }
-  static void store(float* p, V a) { _mm_store_ps(p, a); }
-  static uint32_t le_mask(V a, V b) { return uint32_t(_mm_movemask_ps(_mm_cmple_ps(a, b))); }
+struct SseMask {
+  static uint32_t le(__m128 a, __m128 b) { return uint32_t(_mm_movemask_ps(_mm_cmple_ps(a, b))); }
 };
-
 template <int W>
-struct SseBox : LaneBox<SseLanes, W> {
-  static constexpr bool kPacks = true;
-  template <bool AnyHit>
-  bool leaf(const TrianglePack4& p, uint32_t n, const RayPrecomp& r, Hit& best) const {
-    return test_pack4<AnyHit>(p, n, r, best);
-  }
-};
+using SseBox = LaneBox<SimdLanes<__m128, SseMask>, W>;
 
 }  // namespace
 
