@@ -73,7 +73,8 @@ std::vector<Kernel> available_kernels(int width) {
 Kernel pick_kernel(int width, const std::string& name) {
   const std::vector<Kernel> avail = available_kernels(width);
   // On AVX-512 machines the 8-lane work fits in 256-bit registers either way; the AVX2
-  // kernel is the default there too (measured the faster of the two, docs/layouts.md).
+  // kernel is the default there too: the AVX-512 one measured the same or 1-3% slower
+  // (docs/layouts.md, Measurements).
   if (name.empty() || name == "auto") {
     Kernel best = avail.back();
     if (best == Kernel::Avx512) best = Kernel::Avx2;
