@@ -35,10 +35,21 @@ std::vector<Param<LayoutConfig>> layout_params() {
           number_param(&LayoutConfig::ci, "ci", 0.f, 1e6f, "sah: cost of one triangle test")};
 }
 
+std::vector<Param<LayoutConfig>> embree_layout_params() {
+  return {choice_param(&LayoutConfig::quality, "quality",
+                       std::vector<std::pair<std::string, EmbreeQuality>>{
+                           {"medium", EmbreeQuality::Medium}, {"low", EmbreeQuality::Low}, {"high", EmbreeQuality::High}},
+                       "rtcBuildBVH's quality: low (Morton), medium (binned SAH), high (with spatial splits)"),
+          integer_param(&LayoutConfig::max_leaf_size, "max_leaf_size", uint32_t(1), uint32_t(32),
+                        "Embree's largest leaf (its limit is 32)"),
+          number_param(&LayoutConfig::ct, "ct", 0.f, 1e6f, "Embree's traversal cost"),
+          number_param(&LayoutConfig::ci, "ci", 1e-6f, 1e6f, "Embree's intersection cost")};
+}
+
 uint32_t width_of(const std::string& name) {
   if (name == "bvh2") return 2;
-  if (name == "bvh4") return 4;
-  if (name == "bvh8") return 8;
+  if (name == "bvh4" || name == "embree4") return 4;
+  if (name == "bvh8" || name == "embree8") return 8;
   return 0;
 }
 
@@ -258,7 +269,8 @@ Layout Layout::parse(const std::string& text) {
   const auto colon = text.find(':');
   const std::string name = colon == std::string::npos ? text : text.substr(0, colon);
   const uint32_t width = width_of(name);
-  if (width == 0) throw InputError("layout '" + text + "': unknown layout '" + name + "'; layouts: bvh2, bvh4, bvh8");
+  if (width == 0)
+    throw InputError("layout '" + text + "': unknown layout '" + name + "'; layouts: bvh2, bvh4, bvh8, embree4, embree8");
   Layout l;
   l.name = name;
   ParamReader r("layout " + name,
@@ -266,6 +278,9 @@ Layout Layout::parse(const std::string& text) {
                                            : split_key_values(text.substr(colon + 1), "layout " + name));
   if (width == 2) {
     r.finish({});
+  } else if (name.rfind("embree", 0) == 0) {
+    l.config = read_params(embree_layout_params(), r);
+    l.config.collapse = Collapse::Embree;
   } else {
     l.config = read_params(layout_params(), r);
   }
@@ -292,13 +307,18 @@ const std::vector<LayoutInfo>& layout_infos() {
     return std::vector<LayoutInfo>{
         {"bvh2", "the binary tree as built and stored (the tree file's layout)", {}},
         {"bvh4", "4 children per node, child boxes as structure of arrays (SSE kernel)", wide},
-        {"bvh8", "8 children per node, child boxes as structure of arrays (AVX2 / AVX-512 kernels)", wide}};
+        {"bvh8", "8 children per node, child boxes as structure of arrays (AVX2 / AVX-512 kernels)", wide},
+        {"embree4", "Embree's own 4-wide tree of the scene (rtcBuildBVH, branching factor 4), in bvh4's node layout",
+         param_infos(embree_layout_params())},
+        {"embree8", "Embree's own 8-wide tree of the scene (rtcBuildBVH, branching factor 8), in bvh8's node layout",
+         param_infos(embree_layout_params())}};
   }();
   return infos;
 }
 
 template <int W>
 WideTree<W> collapse_wide(const Tree& tree, const LayoutConfig& cfg, Executor& exec) {
+  BVHLAB_CHECK(cfg.collapse != Collapse::Embree);  // Embree's wide trees come from the scene (builders/embree.hpp)
   return cfg.collapse == Collapse::Greedy ? collapse_greedy<W>(tree, cfg.pack, exec) : collapse_sah<W>(tree, cfg, exec);
 }
 template WideTree<4> collapse_wide<4>(const Tree&, const LayoutConfig&, Executor&);

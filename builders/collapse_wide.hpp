@@ -10,7 +10,9 @@
 //                    test four at once, so 1..4 triangles cost the same); pack=1 is the
 //                    paper's cost per triangle.
 // The text form is `NAME[:k=v,...]`, read by the same parameter parser as the stages
-// of a pipeline (core/params.hpp).
+// of a pipeline (core/params.hpp). embree4 / embree8 are not collapses: Embree builds
+// its own 4- or 8-wide tree from the scene (rtcBuildBVH with that branching factor,
+// builders/embree.hpp), whatever the pipeline built, as the reference wide tree.
 #pragma once
 
 #include <string>
@@ -19,6 +21,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "core/embree_limits.hpp"
 #include "core/executor.hpp"
 #include "core/params.hpp"
 #include "core/tree.hpp"
@@ -33,10 +36,11 @@ struct LayoutConfig {
   uint32_t pack = 4;                  // leaves start at multiples of this; sah: a leaf costs ci per started pack
   float ct = 1.f;                     // sah: cost of a wide-node visit
   float ci = 1.f;                     // sah: cost of one triangle test
+  EmbreeQuality quality = EmbreeQuality::Medium;  // embree4 / embree8 (collapse Embree)
 };
 
 struct Layout {
-  std::string name;  // bvh2, bvh4, bvh8
+  std::string name;  // bvh2, bvh4, bvh8, embree4, embree8
   LayoutConfig config;
   nlohmann::ordered_json resolved;  // {"name": "bvh4", "collapse": "sah", ...}: every key with its value
 

@@ -159,6 +159,38 @@ void set_node_bounds(void*, const RTCBounds**, unsigned int, void*) {
   // Inner boxes are recomputed bottom-up from the leaves after conversion.
 }
 
+// The wide tree's nodes (branching factor 4 or 8): children and their bounds as Embree
+// sets them; the boxes are kept, as Embree's own wide tree is the point.
+struct EWide : ENode {
+  uint32_t child_count;
+  ENode* child[8];
+  RTCBounds box[8];
+};
+
+void* create_wide_node(RTCThreadLocalAllocator alloc, unsigned int child_count, void* user) {
+  auto* n = static_cast<EWide*>(rtcThreadLocalAlloc(alloc, sizeof(EWide), 16));
+  n->is_leaf = 0;
+  n->nodes = n->refs = 0;
+  n->child_count = 0;
+  if (child_count < 1 || child_count > 8) static_cast<UserData*>(user)->bad_node = true;
+  return n;
+}
+
+void set_wide_children(void* node, void** children, unsigned int child_count, void* user) {
+  auto* n = static_cast<EWide*>(node);
+  if (child_count < 1 || child_count > 8) {
+    static_cast<UserData*>(user)->bad_node = true;
+    return;
+  }
+  n->child_count = child_count;
+  for (unsigned i = 0; i < child_count; ++i) n->child[i] = static_cast<ENode*>(children[i]);
+}
+
+void set_wide_bounds(void* node, const RTCBounds** bounds, unsigned int child_count, void*) {
+  auto* n = static_cast<EWide*>(node);
+  for (unsigned i = 0; i < child_count && i < 8; ++i) n->box[i] = *bounds[i];
+}
+
 // Runs inside Embree's call and does what a user's leaf callback does (Embree's own
 // bvh_builder tutorial likewise): keep the ids and the box of the primitives it is
 // handed, which are in cache here and would be a random read per leaf later.
@@ -429,7 +461,11 @@ RTCBuildQuality rtc_quality(EmbreeQuality q) {
   return q == EmbreeQuality::Low ? RTC_BUILD_QUALITY_LOW : q == EmbreeQuality::High ? RTC_BUILD_QUALITY_HIGH : RTC_BUILD_QUALITY_MEDIUM;
 }
 
-void build_into(Tree& tree, const BuildInput& in, const EmbreeConfig& cfg, StageTime* time, Tree* serial_oracle) {
+// Runs rtcBuildBVH on `in` with a branching factor of `branching` (2: the binary
+// callbacks above; 4 or 8: the wide ones below) and hands Embree's root to
+// `convert(root, user)` while Embree's nodes live. Reports prepare, the call and convert.
+template <class Convert>
+void run_embree(const BuildInput& in, const EmbreeConfig& cfg, unsigned branching, StageTime* time, Convert&& convert) {
   const EmbreeQuality quality = cfg.quality;
   const uint32_t n = in.size();
   auto report = [time](const char* part, double ms) {
@@ -487,7 +523,7 @@ void build_into(Tree& tree, const BuildInput& in, const EmbreeConfig& cfg, Stage
   RTCBuildArguments args = rtcDefaultBuildArguments();
   args.buildQuality = rtc_quality(quality);
   args.buildFlags = RTC_BUILD_FLAG_NONE;
-  args.maxBranchingFactor = 2;
+  args.maxBranchingFactor = branching;
   args.maxDepth = embree_max_depth(n);
   args.minLeafSize = cfg.common.min_leaf_size;
   args.maxLeafSize = cfg.common.max_leaf_size;
@@ -497,9 +533,10 @@ void build_into(Tree& tree, const BuildInput& in, const EmbreeConfig& cfg, Stage
   args.primitives = prims.get();
   args.primitiveCount = n;
   args.primitiveArrayCapacity = spatial ? size_t(2) * n : n;
-  args.createNode = create_node;
-  args.setNodeChildren = set_node_children;
-  args.setNodeBounds = set_node_bounds;
+  const bool wide = branching > 2;
+  args.createNode = wide ? create_wide_node : create_node;
+  args.setNodeChildren = wide ? set_wide_children : set_node_children;
+  args.setNodeBounds = wide ? set_wide_bounds : set_node_bounds;
   args.createLeaf = create_leaf;
   args.splitPrimitive = spatial ? split_primitive : nullptr;
   args.userPtr = &user;
@@ -516,13 +553,84 @@ void build_into(Tree& tree, const BuildInput& in, const EmbreeConfig& cfg, Stage
     std::lock_guard<std::mutex> lock(g_error_mutex);
     throw InternalError("embree: rtcBuildBVH returned no tree: " + (g_last_error.empty() ? "(no error reported)" : g_last_error));
   }
-  if (user.bad_node) throw InternalError("embree: a node with other than 1 or 2 children");
+  if (user.bad_node) throw InternalError("embree: a node with more children than the branching factor");
   const auto t_convert = std::chrono::steady_clock::now();
-  if (serial_oracle) convert_serial(static_cast<const ENode*>(root), in, *serial_oracle);  // before convert() sorts the leaves
-  // Under HIGH a leaf may hold two pieces of one triangle, so its reference count is
-  // known only once the leaf is de-duplicated: a sizing pass of its own.
-  convert(static_cast<ENode*>(root), in, tree, spatial, user.unsized);
+  convert(static_cast<ENode*>(root), user);
   report("convert", ms_since(t_convert));
+}
+
+void build_into(Tree& tree, const BuildInput& in, const EmbreeConfig& cfg, StageTime* time, Tree* serial_oracle) {
+  const bool spatial = cfg.quality == EmbreeQuality::High;
+  run_embree(in, cfg, 2, time, [&](ENode* root, UserData& user) {
+    if (serial_oracle) convert_serial(root, in, *serial_oracle);  // before convert() sorts the leaves
+    // Under HIGH a leaf may hold two pieces of one triangle, so its reference count is
+    // known only once the leaf is de-duplicated: a sizing pass of its own.
+    convert(root, in, tree, spatial, user.unsized);
+  });
+}
+
+// Embree's own wide tree as a bvhlab layout: depth first, first child first, the
+// children of a node given consecutive indices (as builders/collapse_wide.cpp emits),
+// each leaf's ids sorted and de-duplicated (HIGH may hold two pieces of one triangle)
+// and padded to a pack of four; slot boxes are the bounds Embree set for each child.
+// Serial: a wide tree has a sixth of the binary tree's nodes, and this is a reference.
+template <int W>
+WideTree<W> convert_wide(const ENode* root, const BuildInput& in) {
+  WideTree<W> out;
+  out.pack = 4;
+  std::vector<uint32_t> ids;
+  auto add_leaf = [&](WideNode<W>& wn, int s, const ENode* leaf_node, const Aabb& box) {
+    auto* l = static_cast<const ELeaf*>(leaf_node);
+    ids.assign(const_cast<ELeaf*>(l)->ids(), const_cast<ELeaf*>(l)->ids() + l->count);
+    std::sort(ids.begin(), ids.end());
+    ids.erase(std::unique(ids.begin(), ids.end()), ids.end());
+    const uint32_t first = uint32_t(out.refs.size());
+    for (uint32_t k : ids) out.refs.push_back(in.ids[k]);
+    while (out.refs.size() % 4) out.refs.push_back(kEmptySlot);
+    wn.set_box(s, box);
+    wn.child[s] = first;
+    wn.count[s] = uint32_t(ids.size());
+  };
+  auto box_of = [](const RTCBounds& b) { return Aabb{{b.lower_x, b.lower_y, b.lower_z}, {b.upper_x, b.upper_y, b.upper_z}}; };
+  out.nodes.emplace_back();
+  out.nodes[0].clear();
+  while (!root->is_leaf && static_cast<const EWide*>(root)->child_count == 1) root = static_cast<const EWide*>(root)->child[0];
+  if (root->is_leaf) {
+    out.bounds = static_cast<const ELeaf*>(root)->box;
+    add_leaf(out.nodes[0], 0, root, out.bounds);
+    return out;
+  }
+  struct Todo {
+    uint32_t wide;
+    const EWide* node;
+  };
+  std::vector<Todo> todo{{0, static_cast<const EWide*>(root)}};
+  for (unsigned s = 0; s < todo[0].node->child_count; ++s) out.bounds.extend(box_of(todo[0].node->box[s]));
+  while (!todo.empty()) {
+    const Todo t = todo.back();
+    todo.pop_back();
+    BVHLAB_CHECK_LE(t.node->child_count, unsigned(W));
+    const size_t first_todo = todo.size();
+    for (unsigned s = 0; s < t.node->child_count; ++s) {
+      const ENode* c = t.node->child[s];
+      const Aabb box = box_of(t.node->box[s]);
+      while (!c->is_leaf && static_cast<const EWide*>(c)->child_count == 1) c = static_cast<const EWide*>(c)->child[0];
+      if (c->is_leaf) {
+        add_leaf(out.nodes[t.wide], int(s), c, box);
+      } else {
+        const uint32_t idx = uint32_t(out.nodes.size());
+        out.nodes.emplace_back();
+        out.nodes.back().clear();
+        WideNode<W>& wn = out.nodes[t.wide];
+        wn.set_box(int(s), box);
+        wn.child[s] = idx;
+        wn.count[s] = 0;
+        todo.push_back({idx, static_cast<const EWide*>(c)});
+      }
+    }
+    std::reverse(todo.begin() + std::ptrdiff_t(first_todo), todo.end());  // first child first
+  }
+  return out;
 }
 
 }  // namespace
@@ -533,6 +641,18 @@ Tree build_embree(const BuildInput& in, const EmbreeConfig& cfg, Executor& exec,
   exec.run([&] { build_into(tree, in, cfg, time, serial_oracle); });
   return tree;
 }
+
+template <int W>
+WideTree<W> build_embree_wide(const BuildInput& in, const EmbreeConfig& cfg, Executor& exec, StageTime* time) {
+  WideTree<W> out;
+  if (in.size() == 0) return out;
+  exec.run([&] {
+    run_embree(in, cfg, unsigned(W), time, [&](ENode* root, UserData&) { out = convert_wide<W>(root, in); });
+  });
+  return out;
+}
+template WideTree<4> build_embree_wide<4>(const BuildInput&, const EmbreeConfig&, Executor&, StageTime*);
+template WideTree<8> build_embree_wide<8>(const BuildInput&, const EmbreeConfig&, Executor&, StageTime*);
 
 namespace {
 

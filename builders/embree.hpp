@@ -4,6 +4,7 @@
 
 #include "builders/builder.hpp"
 #include "core/embree_limits.hpp"
+#include "core/wide_tree.hpp"
 
 namespace bvhlab {
 
@@ -22,5 +23,12 @@ struct EmbreeConfig {
 // in.scene (it clips the triangles themselves).
 Tree build_embree(const BuildInput& in, const EmbreeConfig& cfg, Executor& exec, StageTime* time = nullptr,
                   Tree* serial_oracle = nullptr);
+
+// Embree's own W-wide tree (rtcBuildBVH with a branching factor of W, 4 or 8) as a wide
+// layout (core/wide_tree.hpp, pack 4): the `embree4` / `embree8` layouts. Not derived
+// from a binary tree, and, like every Embree build, not held to bvhlab's rule of the
+// same bytes at any thread count.
+template <int W>
+WideTree<W> build_embree_wide(const BuildInput& in, const EmbreeConfig& cfg, Executor& exec, StageTime* time = nullptr);
 
 }  // namespace bvhlab

@@ -60,8 +60,11 @@ struct alignas(64) WideNode {
 static_assert(sizeof(WideNode<4>) == 128 && sizeof(WideNode<8>) == 256);
 
 // How a wide tree was derived from its binary tree.
-enum class Collapse { Greedy, Sah };
-inline const char* to_string(Collapse c) { return c == Collapse::Greedy ? "greedy" : "sah"; }
+// Embree: not a collapse but Embree's own wide tree (the embree4 / embree8 layouts).
+enum class Collapse { Greedy, Sah, Embree };
+inline const char* to_string(Collapse c) {
+  return c == Collapse::Greedy ? "greedy" : c == Collapse::Sah ? "sah" : "embree";
+}
 
 // Four triangles side by side: v[k][lane], k = v0.x, v0.y, v0.z, v1.x, ..., v2.z.
 struct alignas(32) TrianglePack4 {

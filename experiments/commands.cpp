@@ -9,6 +9,7 @@
 
 #include "builders/builder.hpp"
 #include "builders/collapse_wide.hpp"
+#include "builders/embree.hpp"
 #include "core/stats.hpp"
 #include "core/error.hpp"
 #include "core/tree_io.hpp"
@@ -175,6 +176,18 @@ void add_embree_native(Json& j, const EvalResult& r) {
   if (!other.empty()) j["embree_native"]["other"] = std::move(other);
 }
 
+// embree4 / embree8: Embree builds its own wide tree of the scene (timed as the collapse).
+AnyWideTree embree_wide(const Scene& scene, const LayoutConfig& lc, Executor& exec) {
+  EmbreeConfig cfg;
+  cfg.quality = lc.quality;
+  cfg.common.max_leaf_size = lc.max_leaf_size;
+  cfg.common.ct = lc.ct;
+  cfg.common.ci = lc.ci;
+  const BuildInput in = make_build_input(scene);
+  if (lc.width == 4) return build_embree_wide<4>(in, cfg, exec);
+  return build_embree_wide<8>(in, cfg, exec);
+}
+
 Json layout_json(const Layout& l, const LayoutStats& st, double collapse_ms) {
   Json j = {{"name", l.name},
             {"width", st.width},
@@ -208,7 +221,8 @@ LayoutTracer make_layout(Json& j, const Scene& scene, const Tree& tree, const Ev
   const Kernel k = pick_kernel(int(l.config.width), spec.kernel);
   Executor exec(threads);
   const auto t0 = std::chrono::steady_clock::now();
-  AnyWideTree wide = collapse_any(tree, l.config, exec);
+  AnyWideTree wide = l.config.collapse == Collapse::Embree ? embree_wide(scene, l.config, exec)
+                                                           : collapse_any(tree, l.config, exec);
   const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   std::visit(
       [&](auto& w) {

@@ -129,14 +129,29 @@ TEST_CASE("cli: running out of memory names the stage, pipeline and scene, exit 
 TEST_CASE("cli: builders lists the layouts with their parameters, as text and JSON", "[cli][layouts]") {
   const CmdResult t = run_cmd({"builders"});
   REQUIRE(t.code == 0);
-  for (const char* name : {"layout  bvh2\n", "layout  bvh4\n", "layout  bvh8\n"}) CHECK(t.out.find(name) != std::string::npos);
+  for (const char* name : {"layout  bvh2\n", "layout  bvh4\n", "layout  bvh8\n", "layout  embree4\n", "layout  embree8\n"})
+    CHECK(t.out.find(name) != std::string::npos);
   CHECK(t.out.find("range sah|greedy") != std::string::npos);
   const CmdResult j = run_cmd({"builders", "--json"});
   REQUIRE(j.code == 0);
   const nlohmann::json all = nlohmann::json::parse(j.out);
   for (const auto& s : all["stages"]) CHECK(s["kind"] != "layout");  // stages stay pipeline stages
   const auto& layouts = all["layouts"];
-  REQUIRE(layouts.size() == 3);
+  REQUIRE(layouts.size() == 5);
+  // Embree's own wide trees: its quality, leaf limit (32) and SAH constants.
+  for (size_t k = 3; k < 5; ++k) {
+    const auto& l = layouts[k];
+    INFO(l.dump());
+    CHECK(l["name"] == "embree" + std::to_string(k == 3 ? 4 : 8));
+    CHECK(l["kind"] == "layout");
+    CHECK(l["width"] == (k == 3 ? 4 : 8));
+    std::map<std::string, nlohmann::json> p;
+    for (const auto& q : l["params"]) p[q["name"].get<std::string>()] = q;
+    REQUIRE(p.size() == 4);
+    CHECK(p["quality"]["default"] == "medium");
+    CHECK(p["quality"]["range"] == "medium|low|high");
+    CHECK(p["max_leaf_size"]["range"] == "1..32");
+  }
   const unsigned widths[] = {2, 4, 8};
   for (size_t k = 0; k < 3; ++k) {
     const auto& l = layouts[k];

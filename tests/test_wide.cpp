@@ -12,6 +12,7 @@
 
 #include "builders/builder.hpp"
 #include "builders/collapse_wide.hpp"
+#include "builders/embree.hpp"
 #include "core/error.hpp"
 #include "datasets/scenes.hpp"
 #include "metrics/sah.hpp"
@@ -297,4 +298,48 @@ TEST_CASE("eval --layout/--kernel: the kernel named in the result ran, forced ke
   CHECK(bad_kernel.code == 2);
   CHECK(bad_kernel.err.find("avx2") != std::string::npos);
   CHECK_FALSE(std::filesystem::exists(dir + "/x.json"));
+}
+
+TEST_CASE("embree4 and embree8: Embree's own wide trees hold every triangle, stay in their boxes and give the binary "
+          "kernel's hits bit for bit with every kernel",
+          "[wide][embree]") {
+  Executor exec(2);
+  for (const char* name : {"cgal:bunny00", "proc:teapot_in_stadium:n=10", "proc:identical:n=50", "proc:single"}) {
+    const Scene s = load_scene(name, true);
+    const BuildInput in = make_build_input(s);
+    const auto sets = make_ray_sets(s, ray_set_names(), test::small_rays());
+    const Tree t = Pipeline::parse("binned_sah").run(s, in, exec);
+    for (const char* lt : {"embree4", "embree8", "embree8:quality=low", "embree8:quality=high", "embree4:max_leaf_size=2"}) {
+      INFO(name << " / " << lt);
+      const Layout l = Layout::parse(lt);
+      REQUIRE(l.config.collapse == Collapse::Embree);
+      EmbreeConfig cfg;
+      cfg.quality = l.config.quality;
+      cfg.common.max_leaf_size = l.config.max_leaf_size;
+      auto check = [&](const auto& w) {
+        using WT = std::decay_t<decltype(w)>;
+        // Every included triangle at least once (HIGH may split one over leaves), nothing else.
+        std::vector<int> seen(s.triangle_count(), 0);
+        for (uint32_t r : w.refs)
+          if (r != kEmptySlot) ++seen[r];
+        for (uint32_t i = 0; i < s.triangle_count(); ++i) CHECK((seen[i] > 0) == !s.is_excluded(i));
+        if (cfg.quality != EmbreeQuality::High) {
+          // Each once, so the structure checks of a collapse apply (against the binary
+          // tree's references, which are every included triangle once too).
+          Tree ids;
+          ids.refs = t.refs;
+          ids.nodes = t.nodes;
+          check_wide(w, ids, s);
+        }
+        for (const WideNode<WT::kWidth>& n : w.nodes)
+          for (int k = 0; k < WT::kWidth; ++k)
+            if (n.is_leaf(k)) CHECK(n.count[k] <= cfg.common.max_leaf_size * (cfg.quality == EmbreeQuality::High ? 2u : 1u));
+        check_same_hits(w, t, s, sets, exec);
+      };
+      if (l.config.width == 4) check(build_embree_wide<4>(in, cfg, exec));
+      else check(build_embree_wide<8>(in, cfg, exec));
+    }
+  }
+  CHECK_THROWS_AS(Layout::parse("embree8:max_leaf_size=33"), InputError);
+  CHECK_THROWS_AS(Layout::parse("embree4:collapse=sah"), InputError);
 }

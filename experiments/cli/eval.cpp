@@ -30,7 +30,8 @@ void add_eval(Commands& c) {
       ->check(CLI::Range(0u, 1u << 24));
   a->add_option("--layout", o->layout,
                  "what the rays traverse: bvh2 (the tree as stored; default), bvh4, bvh8[:collapse=sah|greedy,"
-                 "max_leaf_size=N,pack=4|1,ct=X,ci=Y] (docs/layouts.md)");
+                 "max_leaf_size=N,pack=4|1,ct=X,ci=Y], or Embree's own wide tree embree4, embree8[:quality=low|medium|high,"
+                 "max_leaf_size=N,ct=X,ci=Y] (docs/layouts.md)");
   a->add_option("--kernel", o->kernel,
                 "traversal kernel: auto (default: the fastest this CPU runs), scalar, sse4, avx2, avx512");
   add_quiet(a, o->quiet);
