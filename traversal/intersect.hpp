@@ -60,13 +60,26 @@ struct RayPrecomp {
   float sx, sy, sz;   // shear
   float tmin, tmax;
 
-  explicit RayPrecomp(const Ray& r) {
+  explicit RayPrecomp(const Ray& r) : RayPrecomp(r, kBoxOnly) { shear(r); }
+
+  // The box part alone; shear() adds the triangle part. The wide kernels defer the
+  // shear to the first leaf: a ray that leaves the scene after a node or two (most
+  // diffuse rays of an open scene) then never pays for its divisions and for the
+  // dominant-axis branches, which random directions mispredict.
+  struct BoxOnly {};
+  static constexpr BoxOnly kBoxOnly{};
+  RayPrecomp(const Ray& r, BoxOnly) {
     const float d[3] = {r.dir.x, r.dir.y, r.dir.z};
     org[0] = r.org.x; org[1] = r.org.y; org[2] = r.org.z;
     for (int a = 0; a < 3; ++a) {
       inv_dir[a] = 1.f / d[a];
       near_off[a] = std::signbit(d[a]) ? 3 : 0;
     }
+    tmin = r.tmin;
+    tmax = r.tmax;
+  }
+  void shear(const Ray& r) {
+    const float d[3] = {r.dir.x, r.dir.y, r.dir.z};
     const float ax = std::fabs(d[0]), ay = std::fabs(d[1]), az = std::fabs(d[2]);
     kz = (ax > ay) ? (ax > az ? 0 : 2) : (ay > az ? 1 : 2);
     kx = kz + 1 == 3 ? 0 : kz + 1;
@@ -76,8 +89,6 @@ struct RayPrecomp {
     sx = d[kx] / d[kz];
     sy = d[ky] / d[kz];
     sz = 1.f / d[kz];
-    tmin = r.tmin;
-    tmax = r.tmax;
   }
 };
 

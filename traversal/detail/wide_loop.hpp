@@ -51,7 +51,14 @@ inline bvhlab::Hit wide_trace_one(const bvhlab::WideView<W>& v, const BoxTest& b
   using namespace bvhlab;
   Hit best;
   if (v.node_count == 0) return best;
-  const RayPrecomp rp(ray);
+  RayPrecomp rp(ray, RayPrecomp::kBoxOnly);
+  bool sheared = false;  // the triangle part of rp, made at the first leaf (intersect.hpp)
+  const auto need_shear = [&] {
+    if (!sheared) {
+      rp.shear(ray);
+      sheared = true;
+    }
+  };
   const typename BoxTest::RayState rs(rp);
   best.t = ray.tmax;  // doubles as the culling distance; a miss ends with t = +inf
   uint32_t sp = 0;
@@ -59,6 +66,7 @@ inline bvhlab::Hit wide_trace_one(const bvhlab::WideView<W>& v, const BoxTest& b
   for (;;) {
     if (cur_count != 0) {
       if constexpr (Count) c->tri_tests += cur_count;
+      need_shear();
       if (test_leaf<BoxTest, W, AnyHit>(v, box, rp, cur_child, cur_count, best)) return best;
     } else {
       const WideNode<W>& n = v.nodes[cur_child];
@@ -76,6 +84,7 @@ inline bvhlab::Hit wide_trace_one(const bvhlab::WideView<W>& v, const BoxTest& b
         for (uint32_t m = mask & leaves; m; m &= m - 1) {
           const int s = __builtin_ctz(m);
           if constexpr (Count) c->tri_tests += n.count[s];
+          need_shear();
           if (test_leaf<BoxTest, W, AnyHit>(v, box, rp, n.child[s], n.count[s], best)) return best;
         }
         mask &= ~leaves;
