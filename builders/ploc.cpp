@@ -56,8 +56,8 @@
 namespace bvhlab {
 namespace {
 
-// Clusters per task of the per-iteration passes. The neighbour search of a chunk
-// recomputes the radius pairs across its left edge, negligible at this size.
+// Clusters per task of the per-iteration passes (any chunking gives the same result:
+// the search is per cluster, the compaction a prefix sum of counts).
 constexpr uint32_t kChunk = uint32_t(par::kGrainElements);
 // Primitives below which a subtree is written by one task.
 constexpr uint32_t kEmitGrain = par::kSubtreeGrain;
