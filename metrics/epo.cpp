@@ -8,54 +8,12 @@
 #include <cmath>
 #include <vector>
 
+#include "core/clip.hpp"
 #include "core/error.hpp"
 
 namespace bvhlab {
 
 namespace {
-
-struct P3 {
-  double c[3];
-};
-
-double polygon_area(const P3* p, int n) {
-  double sx = 0.0, sy = 0.0, sz = 0.0;
-  for (int i = 1; i + 1 < n; ++i) {
-    const double ax = p[i].c[0] - p[0].c[0], ay = p[i].c[1] - p[0].c[1], az = p[i].c[2] - p[0].c[2];
-    const double bx = p[i + 1].c[0] - p[0].c[0], by = p[i + 1].c[1] - p[0].c[1], bz = p[i + 1].c[2] - p[0].c[2];
-    sx += ay * bz - az * by;
-    sy += az * bx - ax * bz;
-    sz += ax * by - ay * bx;
-  }
-  return 0.5 * std::sqrt(sx * sx + sy * sy + sz * sz);
-}
-
-// One Sutherland-Hodgman step: keep the part with sign * (p[axis] - plane) >= 0.
-// A triangle clipped by 6 planes has at most 9 vertices.
-// Not shared with detail/triangle_split.cpp's clip: this one computes a crossing
-// whenever an edge's ends differ in "kept", so an edge from an outside vertex to one
-// exactly on the plane adds a + (b - a) * 1 next to b; the split's clip only cuts edges
-// whose ends are strictly on opposite sides. The extra point is b (and adds an exact
-// zero to the area) wherever b - a is exact in double, as it is for float vertices;
-// for vertices an earlier plane computed it may round away from b, so one rule for
-// both is not known to keep EPO bits and fragment boxes.
-int clip_plane(const P3* in, int n, P3* out, int axis, double plane, double sign) {
-  int m = 0;
-  for (int i = 0; i < n; ++i) {
-    const P3& a = in[i];
-    const P3& b = in[(i + 1) % n];
-    const double da = sign * (a.c[axis] - plane), db = sign * (b.c[axis] - plane);
-    if (da >= 0.0) out[m++] = a;
-    if ((da >= 0.0) != (db >= 0.0)) {
-      const double s = da / (da - db);
-      P3 q;
-      for (int k = 0; k < 3; ++k) q.c[k] = a.c[k] + (b.c[k] - a.c[k]) * s;
-      q.c[axis] = plane;  // exactly on the plane, whatever the rounding of s
-      out[m++] = q;
-    }
-  }
-  return m;
-}
 
 bool overlaps(const Aabb& a, const Aabb& b) {
   return a.min.x <= b.max.x && b.min.x <= a.max.x && a.min.y <= b.max.y && b.min.y <= a.max.y &&
@@ -66,27 +24,25 @@ constexpr uint32_t kChunk = 1024;  // triangles per reduction chunk: fixed, so s
 
 }  // namespace
 
-double triangle_area(const Triangle& t) {
-  const P3 p[3] = {{{t.v0.x, t.v0.y, t.v0.z}}, {{t.v1.x, t.v1.y, t.v1.z}}, {{t.v2.x, t.v2.y, t.v2.z}}};
-  return polygon_area(p, 3);
-}
+double triangle_area(const Triangle& t) { return polygon_area(ClipPolygon::of(t)); }
 
+// The triangle against the box's six closed half-spaces, by the clip of core/clip.hpp
+// that sbvh and lbvh:split cut their fragments with; geometry on a face counts as inside.
 double clipped_area(const Triangle& t, const Aabb& box) {
-  std::array<P3, 16> a, b;
-  a[0] = {{t.v0.x, t.v0.y, t.v0.z}};
-  a[1] = {{t.v1.x, t.v1.y, t.v1.z}};
-  a[2] = {{t.v2.x, t.v2.y, t.v2.z}};
-  int n = 3;
-  P3* in = a.data();
-  P3* out = b.data();
-  for (int axis = 0; axis < 3 && n > 0; ++axis) {
-    n = clip_plane(in, n, out, axis, box.min[axis], 1.0);
+  ClipPolygon a = ClipPolygon::of(t), b;
+  ClipPolygon* in = &a;
+  ClipPolygon* out = &b;
+  for (int axis = 0; axis < 3; ++axis) {
+    // A convex piece of a triangle clipped by a box has at most 9 vertices, far from
+    // kMaxClipVertices; the checks guard the rule, not a case that is known to occur.
+    BVHLAB_CHECK(clip_polygon(*in, axis, box.min[axis], nullptr, out));
     std::swap(in, out);
-    if (n == 0) break;
-    n = clip_plane(in, n, out, axis, box.max[axis], -1.0);
+    if (in->n == 0) break;
+    BVHLAB_CHECK(clip_polygon(*in, axis, box.max[axis], out, nullptr));
     std::swap(in, out);
+    if (in->n == 0) break;
   }
-  return n >= 3 ? polygon_area(in, n) : 0.0;
+  return in->n >= 3 ? polygon_area(*in) : 0.0;
 }
 
 EpoResult epo_cost(const Tree& tree, const Scene& scene, Executor& exec, float ct, float ci) {

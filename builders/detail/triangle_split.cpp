@@ -13,27 +13,16 @@
 #include <limits>
 #include <vector>
 
+#include "core/clip.hpp"
 #include "core/error.hpp"
 
 namespace bvhlab::detail {
 namespace {
 
-struct P3 {
-  double v[3];
-};
-
-// A triangle clipped by axis planes is a triangle clipped by a box: at most 9
-// vertices. The spare room absorbs vertices that rounding puts twice; a fragment
-// that would still overflow is not split further.
-constexpr int kMaxPolyVertices = 32;
-
-struct Poly {
-  std::array<P3, kMaxPolyVertices> p;
-  int n = 0;
-};
-
 struct Fragment {
-  Poly poly;
+  // The fragment itself, cut by the clip that EPO and sbvh use (core/clip.hpp); a cut
+  // that would overflow its vertex array is not made, and the fragment stays whole.
+  ClipPolygon poly;
   float lo[3], hi[3];
   uint32_t splits;
 };
@@ -67,55 +56,6 @@ Plane grid_plane(const MortonGrid& g, const double lo[3], const double hi[3]) {
   return best;
 }
 
-float round_down(double x) {
-  float f = float(x);
-  if (double(f) > x) f = std::nextafter(f, -std::numeric_limits<float>::infinity());
-  return f;
-}
-float round_up(double x) {
-  float f = float(x);
-  if (double(f) < x) f = std::nextafter(f, std::numeric_limits<float>::infinity());
-  return f;
-}
-
-void poly_bounds(const Poly& q, double lo[3], double hi[3]) {
-  for (int a = 0; a < 3; ++a) {
-    lo[a] = std::numeric_limits<double>::infinity();
-    hi[a] = -std::numeric_limits<double>::infinity();
-  }
-  for (int k = 0; k < q.n; ++k)
-    for (int a = 0; a < 3; ++a) {
-      lo[a] = std::min(lo[a], q.p[k].v[a]);
-      hi[a] = std::max(hi[a], q.p[k].v[a]);
-    }
-}
-
-// Sutherland-Hodgman against one plane, both sides at once; a vertex on the plane
-// goes to both. Returns false when a side would overflow.
-bool clip(const Poly& q, int axis, double pos, Poly& left, Poly& right) {
-  left.n = right.n = 0;
-  auto push = [](Poly& o, const P3& v) {
-    if (o.n == kMaxPolyVertices) return false;
-    o.p[o.n++] = v;
-    return true;
-  };
-  for (int k = 0; k < q.n; ++k) {
-    const P3& a = q.p[k];
-    const P3& b = q.p[(k + 1) % q.n];
-    const double da = a.v[axis] - pos, db = b.v[axis] - pos;
-    if (da <= 0 && !push(left, a)) return false;
-    if (da >= 0 && !push(right, a)) return false;
-    if ((da < 0 && db > 0) || (da > 0 && db < 0)) {
-      const double t = da / (da - db);
-      P3 x;
-      for (int c = 0; c < 3; ++c) x.v[c] = a.v[c] + t * (b.v[c] - a.v[c]);
-      x.v[axis] = pos;
-      if (!push(left, x) || !push(right, x)) return false;
-    }
-  }
-  return true;
-}
-
 double box_area(const float lo[3], const float hi[3]) {
   return surface_area(double(hi[0]) - lo[0], double(hi[1]) - lo[1], double(hi[2]) - lo[2]);
 }
@@ -127,11 +67,8 @@ template <class Emit>
 uint32_t split_one(const Triangle& t, const Aabb& box, uint32_t splits, const MortonGrid& grid, Emit&& emit) {
   std::vector<Fragment> stack;
   Fragment root;
-  root.poly.n = 3;
+  root.poly = ClipPolygon::of(t);
   for (int a = 0; a < 3; ++a) {
-    root.poly.p[0].v[a] = t.v0[a];
-    root.poly.p[1].v[a] = t.v1[a];
-    root.poly.p[2].v[a] = t.v2[a];
     root.lo[a] = box.min[a];
     root.hi[a] = box.max[a];
   }
@@ -145,7 +82,7 @@ uint32_t split_one(const Triangle& t, const Aabb& box, uint32_t splits, const Mo
     bool cut = false;
     if (f.splits > 0) {
       double plo[3], phi[3];
-      poly_bounds(f.poly, plo, phi);
+      polygon_bounds(f.poly, plo, phi);
       Plane pl = grid_plane(grid, plo, phi);
       if (pl.axis < 0) {  // inside one grid cell: the middle of the longest axis
         int a = 0;
@@ -154,10 +91,10 @@ uint32_t split_one(const Triangle& t, const Aabb& box, uint32_t splits, const Mo
         const float mid = float(0.5 * (plo[a] + phi[a]));
         if (double(mid) > plo[a] && double(mid) < phi[a]) pl = {a, mid, 0};
       }
-      if (pl.axis >= 0 && clip(f.poly, pl.axis, double(pl.pos), l.poly, r.poly) && l.poly.n >= 2 && r.poly.n >= 2) {
+      if (pl.axis >= 0 && clip_polygon(f.poly, pl.axis, double(pl.pos), &l.poly, &r.poly) && l.poly.n >= 2 && r.poly.n >= 2) {
         for (Fragment* c : {&l, &r}) {
           double clo[3], chi[3];
-          poly_bounds(c->poly, clo, chi);
+          polygon_bounds(c->poly, clo, chi);
           for (int a = 0; a < 3; ++a) {
             c->lo[a] = std::max(round_down(clo[a]), f.lo[a]);
             c->hi[a] = std::min(round_up(chi[a]), f.hi[a]);

@@ -16,8 +16,9 @@
 // crosses no grid plane is never split.
 //
 // Splitting one triangle: the fragment (a convex polygon, the triangle clipped by the
-// planes so far, at most 9 vertices) is cut by the most significant grid plane its
-// box crosses, or at the middle of its longest axis when it crosses none; its
+// planes so far, at most 9 vertices) is cut, by core/clip.hpp's clip that EPO and sbvh
+// share, at the most significant grid plane its box crosses, or at the middle of its
+// longest axis when it crosses none; its
 // remaining splits go to the two halves in proportion to their box areas. A fragment's
 // box is its polygon's box rounded outward to float and clipped to the parent's box,
 // with the cut plane (a float) as the shared face, so the fragments' boxes cover the
