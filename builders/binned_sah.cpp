@@ -36,12 +36,9 @@
 #include <memory>
 #include <type_traits>
 
-#if defined(__SSE2__)
-#include <emmintrin.h>
-#endif
-
 #include "builders/binned_sah.hpp"
 #include "core/parallel.hpp"
+#include "builders/detail/binning.hpp"
 #include "builders/detail/huge_pages.hpp"
 #include "builders/detail/sah_split.hpp"
 #include "builders/detail/top_down.hpp"
@@ -50,7 +47,10 @@
 namespace bvhlab {
 namespace {
 
+using namespace detail;  // the box and bin records of builders/detail/binning.hpp
+
 constexpr uint32_t kMaxBins = kMaxBinnedSahBins;
+static_assert(kMaxBins <= kMaxBinCount);
 constexpr uint32_t kSmallNodeBins = 8;  // bins_for(): 8 + n/16 below `bins`
 // Nodes of at most this many primitives are split exactly (split_exact). Measured on
 // cgal:refined_elephant@subdiv=2 (one thread, time per node): 1.5x faster than 16
@@ -61,143 +61,6 @@ constexpr uint32_t kExactMax = 12;
 // (which decides the sign of a zero in a box), do not depend on the machine.
 constexpr uint32_t kParallelBinMin = 1u << 16;
 constexpr uint32_t kBinChunk = 1u << 14;
-
-// 4-wide float box math; lane 3 carries garbage (the record's index) and is ignored.
-#if defined(__SSE2__)
-struct F4 {
-  __m128 v;
-};
-inline F4 load4(const float* p) { return {_mm_load_ps(p)}; }
-inline F4 set4(float x, float y, float z) { return {_mm_setr_ps(x, y, z, 0.f)}; }
-inline F4 splat4(float s) { return {_mm_set1_ps(s)}; }
-inline F4 min4(F4 a, F4 b) { return {_mm_min_ps(a.v, b.v)}; }
-inline F4 max4(F4 a, F4 b) { return {_mm_max_ps(a.v, b.v)}; }
-inline F4 add4(F4 a, F4 b) { return {_mm_add_ps(a.v, b.v)}; }
-inline F4 sub4(F4 a, F4 b) { return {_mm_sub_ps(a.v, b.v)}; }
-inline F4 mul4(F4 a, F4 b) { return {_mm_mul_ps(a.v, b.v)}; }
-inline void store4(float* p, F4 a) { _mm_storeu_ps(p, a.v); }
-inline void trunc4(F4 a, int32_t* out) { _mm_storeu_si128(reinterpret_cast<__m128i*>(out), _mm_cvttps_epi32(a.v)); }
-#else
-struct F4 {
-  float v[4];
-};
-inline F4 load4(const float* p) { return {{p[0], p[1], p[2], p[3]}}; }
-inline F4 set4(float x, float y, float z) { return {{x, y, z, 0.f}}; }
-inline F4 splat4(float s) { return {{s, s, s, s}}; }
-#define BVHLAB_F4_OP(name, expr)                    \
-  inline F4 name(F4 a, F4 b) {                      \
-    F4 r;                                           \
-    for (int i = 0; i < 4; ++i) r.v[i] = (expr);    \
-    return r;                                       \
-  }
-BVHLAB_F4_OP(min4, b.v[i] < a.v[i] ? b.v[i] : a.v[i])
-BVHLAB_F4_OP(max4, b.v[i] > a.v[i] ? b.v[i] : a.v[i])
-BVHLAB_F4_OP(add4, a.v[i] + b.v[i])
-BVHLAB_F4_OP(sub4, a.v[i] - b.v[i])
-BVHLAB_F4_OP(mul4, a.v[i] * b.v[i])
-#undef BVHLAB_F4_OP
-inline void store4(float* p, F4 a) { std::memcpy(p, a.v, sizeof a.v); }
-inline void trunc4(F4 a, int32_t* out) {
-  for (int i = 0; i < 4; ++i) out[i] = a.v[i] >= 2147483520.f ? INT32_MAX : static_cast<int32_t>(a.v[i]);
-}
-#endif
-
-// Trivially constructible, so the 1.4M-record array is never zero-filled.
-struct alignas(32) PrimRef {
-  float lo[3];
-  uint32_t id;  // local index into BuildInput
-  float hi[3];
-  uint32_t pad;
-};
-static_assert(sizeof(PrimRef) == 32);
-static_assert(std::is_trivially_default_constructible_v<PrimRef>);
-
-struct Box4 {
-  F4 lo, hi;
-  static Box4 empty() { return {splat4(std::numeric_limits<float>::infinity()), splat4(-std::numeric_limits<float>::infinity())}; }
-  void extend(F4 l, F4 h) { lo = min4(lo, l); hi = max4(hi, h); }
-  void extend(const Box4& b) { extend(b.lo, b.hi); }
-  Aabb aabb() const {
-    float l[4], h[4];
-    store4(l, lo);
-    store4(h, hi);
-    return Aabb{Vec3(l[0], l[1], l[2]), Vec3(h[0], h[1], h[2])};
-  }
-  static Box4 of(const Aabb& b) { return {set4(b.min.x, b.min.y, b.min.z), set4(b.max.x, b.max.y, b.max.z)}; }
-};
-
-// Halves added rather than the sum halved: no overflow for coordinates near FLT_MAX.
-inline F4 centroid4(const PrimRef& p) {
-  const F4 half = splat4(0.5f);
-  return add4(mul4(load4(p.lo), half), mul4(load4(p.hi), half));
-}
-
-// Maps a centroid to a bin per axis. Binning and partitioning both go through bin_of(),
-// so a primitive is counted on the side it is later moved to, bit for bit.
-struct BinMap {
-  F4 origin, scale;
-  int32_t last;  // bins - 1
-  bool axis_ok[3];
-
-  BinMap(const Aabb& cb, uint32_t bins) : last(static_cast<int32_t>(bins) - 1) {
-    float s[3];
-    for (int a = 0; a < 3; ++a) {
-      const float extent = cb.max[a] - cb.min[a];
-      // Just under `bins` at the far end, so the maximum lands in the last bin.
-      const float sc = static_cast<float>(double(bins) * (1.0 - 1e-6) / double(extent));
-      axis_ok[a] = extent > 0.f && std::isfinite(sc);
-      s[a] = axis_ok[a] ? sc : 0.f;
-    }
-    origin = set4(cb.min.x, cb.min.y, cb.min.z);
-    scale = set4(s[0], s[1], s[2]);
-  }
-  bool any_axis() const { return axis_ok[0] || axis_ok[1] || axis_ok[2]; }
-  void bin_of(F4 c, int32_t out[4]) const {
-    trunc4(mul4(sub4(c, origin), scale), out);
-    for (int a = 0; a < 3; ++a) out[a] = std::clamp(out[a], 0, last);
-  }
-};
-
-struct BinSet {
-  Box4 box[3][kMaxBins];
-  uint32_t count[3][kMaxBins];
-
-  void clear(uint32_t bins) {
-    for (int a = 0; a < 3; ++a)
-      for (uint32_t b = 0; b < bins; ++b) {
-        box[a][b] = Box4::empty();
-        count[a][b] = 0;
-      }
-  }
-  void add(const PrimRef* prims, uint32_t begin, uint32_t end, const BinMap& map) {
-    int32_t k[4];
-    for (uint32_t i = begin; i < end; ++i) {
-      const PrimRef& p = prims[i];
-      const F4 lo = load4(p.lo), hi = load4(p.hi);
-      map.bin_of(centroid4(p), k);
-      for (int a = 0; a < 3; ++a) {
-        box[a][k[a]].extend(lo, hi);
-        ++count[a][k[a]];
-      }
-    }
-  }
-  void merge(const BinSet& o, uint32_t bins) {
-    for (int a = 0; a < 3; ++a)
-      for (uint32_t b = 0; b < bins; ++b) {
-        box[a][b].extend(o.box[a][b]);
-        count[a][b] += o.count[a][b];
-      }
-  }
-};
-
-static_assert(std::is_trivially_default_constructible_v<BinSet>, "BinSet must not be zero-filled per node");
-
-inline double area_of(const Box4& b) {
-  float l[4], h[4];
-  store4(l, b.lo);
-  store4(h, b.hi);
-  return surface_area(double(h[0]) - l[0], double(h[1]) - l[1], double(h[2]) - l[2]);
-}
 
 class BinnedSplitter {
  public:
