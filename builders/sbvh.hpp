@@ -13,8 +13,8 @@ inline constexpr uint64_t kMaxSbvhRefs = (uint64_t(1) << 31) - 1;
 
 struct SbvhConfig {
   uint32_t bins = 32;          // object (centroid) bins of big nodes, as binned_sah
-  uint32_t spatial_bins = 16;  // spatial bins per axis of big nodes
-  float alpha = 1e-5f;         // spatial splits only where the object children overlap > alpha * SA(root)
+  uint32_t spatial_bins = 32;  // spatial bins per axis of big nodes (16 lost 5% SAH on conference)
+  float alpha = 1e-4f;         // spatial splits only where the object children overlap > alpha * SA(root)
   float budget = 2.f;          // at most budget * triangles references in all
   CommonConfig common;
 };

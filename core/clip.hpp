@@ -15,6 +15,8 @@
 #pragma once
 
 #include <array>
+#include <bit>
+#include <cstdint>
 #include <cmath>
 #include <limits>
 
@@ -58,16 +60,24 @@ void polygon_bounds(const ClipPolygon& q, double lo[3], double hi[3]);
 // Area of the (planar, convex) polygon, in double; 0 for fewer than 3 vertices.
 double polygon_area(const ClipPolygon& q);
 
+// The next float towards -inf / +inf: std::nextafter's results (zeros, infinities and
+// NaN included) without its library call, which was a tenth of sbvh's build time.
+inline float next_below(float f) {
+  if (!(f > -std::numeric_limits<float>::infinity())) return f;  // -inf, NaN
+  if (f == 0.f) return -std::numeric_limits<float>::denorm_min();
+  const uint32_t u = std::bit_cast<uint32_t>(f);
+  return std::bit_cast<float>(f > 0.f ? u - 1 : u + 1);
+}
+inline float next_above(float f) { return -next_below(-f); }
+
 // The float nearest x on the side that keeps a double box inside the float box.
 inline float round_down(double x) {
-  float f = float(x);
-  if (double(f) > x) f = std::nextafter(f, -std::numeric_limits<float>::infinity());
-  return f;
+  const float f = float(x);
+  return double(f) > x ? next_below(f) : f;
 }
 inline float round_up(double x) {
-  float f = float(x);
-  if (double(f) < x) f = std::nextafter(f, std::numeric_limits<float>::infinity());
-  return f;
+  const float f = float(x);
+  return double(f) < x ? next_above(f) : f;
 }
 
 }  // namespace bvhlab
