@@ -554,7 +554,7 @@ BVHLAB_REGISTER(builder_entry<SbvhConfig>(
                       "the bins it spans"),
         number_param(&SbvhConfig::alpha, "alpha", 0.f, 1.f,
                      "spatial splits only where the object split's children overlap by more than alpha * SA(root); "
-                     "0: everywhere, 1: never"),
+                     "0: everywhere, 1: only where no object split separates the centroids"),
         number_param(&SbvhConfig::budget, "budget", 1.f, 64.f,
                      "at most budget * triangles references in all (memory bound); 1: no room, no spatial splits"),
     },
