@@ -408,7 +408,7 @@ TEST_CASE("bvhlab stress on a corpus subset: no crash, timeout or invariant viol
   CHECK(slurp(d + "/stress.md").find("| scene | what it tests |") == 0);
 }
 
-TEST_CASE("every builder and pass: identical tree bytes for 1, 2, 8 threads and 3 runs at 10^6 triangles (10^5 under the sanitizers)",
+TEST_CASE("every builder and pass of ours: identical tree bytes for 1, 2, 8 threads and 3 runs at 10^6 triangles (10^5 under the sanitizers, slow builders once per count)",
           "[robustness][determinism]") {
   // tests/test_builders.cpp holds every builder to this on scenes up to 120k
   // triangles; at 10^6 the parallel paths split deeper (more subtree tasks, parallel
@@ -425,22 +425,24 @@ TEST_CASE("every builder and pass: identical tree bytes for 1, 2, 8 threads and 
     pipelines.push_back("lbvh+" + pass);
   }
   for (const std::string& p : pipelines) {
+    const RegistryEntry& builder = *Registry::instance().find(split_stage(split_pipeline_stages(p)[0]).first);
+    // Embree's builders are references, not held to bvhlab's rule: test_builders.cpp
+    // reports their differences at 120k triangles. The slow ones of ours (seconds per
+    // build here; sbvh's spatial search on these overlapping triangles) run each thread
+    // count once; test_builders.cpp repeats them at smaller sizes.
+    if (builder.reference) continue;
+    const std::vector<unsigned> counts = builder.slow ? std::vector<unsigned>{2u, 8u} : std::vector<unsigned>{1u, 2u, 8u, 2u, 8u};
     const auto t0 = std::chrono::steady_clock::now();
     INFO(p);
     const std::string first = encode_tree(build(p, s, 1), s.triangle_count(), h);
     bool same = true;
-    for (unsigned threads : {1u, 2u, 8u, 2u, 8u}) {
+    for (unsigned threads : counts) {
       const bool eq = encode_tree(build(p, s, threads), s.triangle_count(), h) == first;
       if (!eq) std::printf("determinism  %-24s differs at %u threads\n", p.c_str(), threads);
       same &= eq;
     }
     std::printf("determinism  %-24s %s  %.1f s\n", p.c_str(), same ? "identical" : "DIFFERS",
                 std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
-    // Embree's builders are references, not held to bvhlab's rule (test_builders.cpp).
-    if (p.rfind("embree_", 0) == 0) {
-      if (!same) WARN(p << ": Embree's tree differs between thread counts or runs");
-    } else {
-      CHECK(same);
-    }
+    CHECK(same);
   }
 }
