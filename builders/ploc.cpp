@@ -218,6 +218,29 @@ class Window {
   std::vector<int32_t> left_[2], right_[2];  // ranks per lane, by the parity of i
 };
 
+// The reference for Window::nearest: the pair order of the file comment taken literally,
+// distances in double, no quantization.
+uint32_t nearest_exact(const SoaBoxes& b, uint32_t c, uint32_t i, uint32_t radius) {
+  const PodBox own = b.get(i);
+  const uint32_t lo = i > radius ? i - radius : 0, hi = uint32_t(std::min<uint64_t>(c - 1, uint64_t(i) + radius));
+  double best_d = std::numeric_limits<double>::infinity();
+  uint32_t best_gap = 0, best_odd = 0, best_min = 0, best = i;
+  for (uint32_t j = lo; j <= hi; ++j) {
+    if (j == i) continue;
+    const double d = area(merge(own, b.get(j)));
+    const uint32_t gap = j > i ? j - i : i - j, mn = std::min(i, j), odd = mn & 1;
+    if (best == i || d < best_d ||
+        (d == best_d && (gap < best_gap || (gap == best_gap && (odd < best_odd || (odd == best_odd && mn < best_min)))))) {
+      best_d = d;
+      best_gap = gap;
+      best_odd = odd;
+      best_min = mn;
+      best = j;
+    }
+  }
+  return best;
+}
+
 struct Kids {
   uint32_t left, right;
 };
@@ -315,7 +338,11 @@ class PlocBuilder {
       const uint32_t chunks = (c + kChunk - 1) / kChunk;
       const SoaBoxes& in_boxes = boxes[cur];
       par::for_chunks<uint32_t>(c, kChunk, [&](uint32_t, uint32_t b, uint32_t e) {
-        for (uint32_t i = b; i != e; ++i) neighbour_[i] = window.nearest(in_boxes, c, i);
+        if (cfg_.exact_search) {
+          for (uint32_t i = b; i != e; ++i) neighbour_[i] = nearest_exact(in_boxes, c, i, cfg_.radius);
+        } else {
+          for (uint32_t i = b; i != e; ++i) neighbour_[i] = window.nearest(in_boxes, c, i);
+        }
       });
 
       // Survivors and merges per chunk, then their offsets.
@@ -495,6 +522,9 @@ BVHLAB_REGISTER(builder_entry<PlocConfig>(
         choice_param(&PlocConfig::collapse_sah, "collapse", {{"sah", true}, {"none", false}},
                      "sah: merge subtrees into leaves where SAH prefers (<= max_leaf_size); none: leaves of "
                      "min_leaf_size triangles"),
+        choice_param(&PlocConfig::exact_search, "search", {{"simd", false}, {"exact", true}},
+                     "simd: 4-lane float search (distance quantized to 2^-17..2^-13); exact: scalar double "
+                     "reference, slow"),
     },
     [](const BuildContext& ctx, const PlocConfig& cfg) { return build_ploc(ctx.input, cfg, ctx.exec); }));
 

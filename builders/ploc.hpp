@@ -20,6 +20,9 @@ struct PlocConfig {
   // the scene's detail spans more than ~1000x in scale.
   detail::MortonBits bits = detail::MortonBits::k30;
   bool collapse_sah = true;  // collapse=none keeps leaves of min_leaf_size triangles
+  // search=exact: a scalar search in double with the pair order spelled out, the
+  // reference the 4-lane search is measured against (tests, SAH studies); many times slower.
+  bool exact_search = false;
   CommonConfig common;
 };
 

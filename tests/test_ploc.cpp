@@ -121,6 +121,27 @@ TEST_CASE("ploc's SAH is well below lbvh's and within 10% of binned_sah's on mes
   }
 }
 
+// The 4-lane search quantizes the distance (2^-17 relative at radius 16, 2^-13 at 256)
+// and settles what it cannot tell apart by index gap; the exact double search is the
+// reference. Measured: the same SAH at radius 4 and 16 on both scenes below (and within
+// 0.03% on the subdivided elephant), so the quantization is not why meshes trail
+// binned_sah; at 64 (2^-15) the bunny is within 0.02%, the clumps of near-identical
+// triangles 0.47% above the exact search.
+TEST_CASE("ploc's 4-lane search builds trees of the exact search's SAH", "[ploc]") {
+  const Scene bunny = load_scene("cgal:bunny00", true);
+  const Scene many = clumps(40000, 5);
+  for (const char* radius : {"4", "16", "64"}) {
+    const double tolerance = std::string(radius) == "64" ? 1e-2 : 1e-3;
+    for (const Scene* s : {&bunny, &many}) {
+      const std::string simd = std::string("ploc:radius=") + radius;
+      const double fast = sah_cost(build(simd, *s)).cost;
+      const double exact = sah_cost(build(simd + ",search=exact", *s)).cost;
+      INFO(s->name << " radius " << radius << ": simd " << fast << ", exact " << exact);
+      CHECK(std::abs(fast - exact) <= tolerance * exact);
+    }
+  }
+}
+
 TEST_CASE("ploc gives the same bytes at 1, 2 and 8 threads across chunk edges", "[ploc]") {
   const Scene s = clumps(50000, 9);
   for (const char* p : {"ploc:radius=1", "ploc:radius=4", "ploc:radius=64"}) {
@@ -139,6 +160,7 @@ TEST_CASE("ploc parameter errors are InputErrors naming key and range", "[ploc]"
   }
   CHECK(input_error("ploc:bits=31").find("30|63") != std::string::npos);
   CHECK(input_error("ploc:collapse=full").find("sah|none") != std::string::npos);
+  CHECK(input_error("ploc:search=fast").find("simd|exact") != std::string::npos);
   CHECK(input_error("ploc:radious=8").find("unknown key 'radious'") != std::string::npos);
   CHECK(input_error("ploc:max_leaf_size=4,min_leaf_size=5").find("min_leaf_size") != std::string::npos);
   CHECK_NOTHROW(Pipeline::parse("ploc:radius=1"));
