@@ -55,6 +55,7 @@
 #include "core/parallel.hpp"
 #include "builders/detail/sah_split.hpp"
 #include "builders/detail/huge_pages.hpp"
+#include "builders/detail/linked_tree.hpp"
 #include "core/error.hpp"
 #include "core/tree_walk.hpp"
 #include "metrics/sah.hpp"
@@ -66,7 +67,7 @@ namespace {
 // -mpopcnt (the portable release flags) that is a libgcc call, 4% of the pass.
 inline bool one_leaf(uint32_t set) { return (set & (set - 1)) == 0; }
 
-constexpr uint32_t kNone = std::numeric_limits<uint32_t>::max();
+constexpr uint32_t kNone = detail::kNoNode;
 // Improvements below this relative amount are rounding, not a better tree; skipping
 // them avoids rewriting equivalent treelets round after round.
 constexpr double kMinGain = 1e-9;
@@ -153,51 +154,31 @@ class TreeletOptimizer {
   // SAH prefers it and the leaf bounds allow it.
   // The leaf-or-split rule of the top-down builders (detail/sah_split.hpp).
   double node_cost(double area, uint32_t tris, double children) const {
-    const double leaf = detail::sah_leaf_cost(common_, area, tris);
-    const double inner = double(common_.ct) * area + children;
-    return detail::sah_make_leaf(common_, tris, true, leaf, inner) ? leaf : inner;
+    return detail::sah_collapsed_cost(common_, area, tris, children);
   }
 
   bool collapses(uint32_t w) const {
-    if (is_leaf(w)) return false;
-    const uint32_t n = tris_[w];
-    const double area = box_[w].area();
-    return detail::sah_make_leaf(common_, n, true, detail::sah_leaf_cost(common_, area, n),
-                                 double(common_.ct) * area + cost_[left_[w]] + cost_[right_[w]]);
+    return !is_leaf(w) && detail::sah_collapses(common_, box_[w].area(), tris_[w], cost_[left_[w]] + cost_[right_[w]]);
   }
 
+  // The tightened inner boxes make a treelet root's box the union of its treelet
+  // leaves, so restructuring never changes a box its ancestors contain.
   void load() {
     const uint32_t m = static_cast<uint32_t>(in_.nodes.size());
-    detail::reserve_huge(box_, m);
-    detail::reserve_huge(left_, m);
-    detail::reserve_huge(right_, m);
     detail::reserve_huge(tris_, m);
     detail::reserve_huge(cost_, m);
-    box_.resize(m);
-    left_.assign(m, kNone);
-    right_.assign(m, kNone);
     tris_.assign(m, 0);
     cost_.assign(m, 0.0);
-    // Children come after their parent (docs/tree-format.md), so a reverse sweep is
-    // bottom-up. Inner boxes are tightened to their children's union on the way:
-    // always valid, never worse, and it makes a treelet root's box the union of its
-    // treelet leaves, so restructuring never changes a box its ancestors contain.
-    for (uint32_t i = m; i-- > 0;) {
+    detail::load_links(in_, box_, left_, right_, [&](uint32_t i) {
       const Node& n = in_.nodes[i];
       if (n.is_leaf()) {
-        box_[i] = n.bounds;
         tris_[i] = n.count;
         cost_[i] = double(common_.ci) * n.bounds.area() * n.count;
-        continue;
+        return;
       }
-      BVHLAB_CHECK_LT(i, n.first);
-      BVHLAB_CHECK_LT(uint64_t(n.first) + 1, uint64_t(m));
-      left_[i] = n.first;
-      right_[i] = n.first + 1;
-      box_[i] = merge(box_[n.first], box_[n.first + 1]);
       tris_[i] = tris_[n.first] + tris_[n.first + 1];
       cost_[i] = node_cost(box_[i].area(), tris_[i], cost_[n.first] + cost_[n.first + 1]);
-    }
+    });
   }
 
   bool is_root_candidate(uint32_t w, uint64_t gamma) const { return !is_leaf(w) && tris_[w] >= gamma; }
@@ -337,36 +318,7 @@ class TreeletOptimizer {
 
   // Final collapse and depth-first relayout.
   Tree emit() const {
-    Tree out;
-    out.spatial_splits = in_.spatial_splits;
-    if (in_.nodes.empty()) return out;
-    detail::reserve_huge(out.nodes, in_.nodes.size());
-    detail::reserve_huge(out.refs, in_.refs.size());
-    std::vector<uint32_t> gather;
-    relayout_depth_first(out.nodes, 0u, [&](uint32_t w, Node& node, uint32_t kids[2]) {
-      node.bounds = box_[w];
-      if (!is_leaf(w) && !collapses(w)) {
-        kids[0] = left_[w];
-        kids[1] = right_[w];
-        return true;
-      }
-      node.first = static_cast<uint32_t>(out.refs.size());
-      gather.push_back(w);
-      while (!gather.empty()) {  // the subtree's leaves, left to right
-        const uint32_t g = gather.back();
-        gather.pop_back();
-        if (is_leaf(g)) {
-          const Node& leaf = in_.nodes[g];
-          out.refs.insert(out.refs.end(), in_.refs.begin() + leaf.first, in_.refs.begin() + leaf.first + leaf.count);
-        } else {
-          gather.push_back(right_[g]);
-          gather.push_back(left_[g]);
-        }
-      }
-      node.count = static_cast<uint32_t>(out.refs.size()) - node.first;
-      return false;
-    });
-    return out;
+    return detail::emit_links(in_, 0u, box_, left_, right_, [&](uint32_t w) { return collapses(w); });
   }
 
   const Tree& in_;
@@ -384,10 +336,7 @@ class TreeletOptimizer {
 
 void treelet_pass(Tree& tree, const CommonConfig& common, const TreeletConfig& cfg, Executor& exec) {
   if (tree.nodes.size() < 3) return;  // a single leaf: nothing to restructure
-  exec.run([&] {
-    Tree out = TreeletOptimizer(tree, common, cfg).run();
-    if (sah_cost(out, common.ct, common.ci).cost <= sah_cost(tree, common.ct, common.ci).cost) tree = std::move(out);
-  });
+  exec.run([&] { detail::keep_if_not_worse(tree, TreeletOptimizer(tree, common, cfg).run(), common); });
 }
 
 namespace {

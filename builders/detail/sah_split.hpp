@@ -40,4 +40,18 @@ inline bool sah_make_leaf(const CommonConfig& c, uint32_t count, bool have_split
   return !have_split || leaf_cost <= best_split_cost;
 }
 
+// The bottom-up collapse of a finished tree (treelet, reinsert) by the same rule: an
+// inner node of `count` references whose children's subtrees cost `children` (each
+// already collapsed) becomes one leaf when sah_make_leaf says so.
+inline bool sah_collapses(const CommonConfig& c, double area, uint32_t count, double children) {
+  return sah_make_leaf(c, count, true, sah_leaf_cost(c, area, count), double(c.ct) * area + children);
+}
+
+// That node's subtree cost after the decision.
+inline double sah_collapsed_cost(const CommonConfig& c, double area, uint32_t count, double children) {
+  const double leaf = sah_leaf_cost(c, area, count);
+  const double inner = double(c.ct) * area + children;
+  return sah_make_leaf(c, count, true, leaf, inner) ? leaf : inner;
+}
+
 }  // namespace bvhlab::detail
