@@ -35,10 +35,12 @@
 // depth-first relayout. As a last guard the pass keeps its input whenever the SAH
 // metric would not be lower or equal.
 //
-// When to choose it: after lbvh, with or after treelet. Reinsertion moves subtrees
-// anywhere in the tree, which treelets, being local, cannot: on the architectural
-// scenes and the big scanned mesh lbvh+treelet+reinsert goes below embree_medium's SAH
-// (docs/builders.md has the measured table and the cost).
+// When to choose it: after lbvh, with or after treelet, for the lowest SAH a Morton
+// tree can be brought to. Reinsertion moves subtrees anywhere in the tree, which
+// treelets, being local, cannot: lbvh+treelet+reinsert+treelet is 0.80-0.90x
+// embree_medium's SAH on the architectural scenes (lbvh+treelet: 0.81-0.96x) and
+// 1.005x on the 1.4M-triangle elephant (1.049x), for 1.6-2.8x binned_sah's time in
+// the pass alone at the default batch (docs/builders.md has the table).
 #include <tbb/enumerable_thread_specific.h>
 
 #include <algorithm>
