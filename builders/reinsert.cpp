@@ -65,10 +65,12 @@ constexpr uint32_t kNone = detail::kNoNode;
 // that moves that only trade rounding never apply and never cycle.
 constexpr double kMinGain = 1e-9;
 constexpr double kRoundingSlack = 1e-12;
-// Positions one search examines at most: the bound prunes nearly all of the tree, and
-// the cap only keeps a pathological overlap from costing more than a few microseconds
-// (a count, so the result does not depend on timing).
-constexpr uint32_t kMaxVisits = 4096;
+// Queue steps one search takes at most. The bound prunes nearly all of the tree (30-45
+// steps per search on armadillo and sibenik, and a cap of 96 gives the same trees as
+// 4096 on sibenik, sponza and armadillo), but where thousands of tiny boxes overlap
+// in one spot (proc:deep) every node there is a candidate and 4096 steps made the pass
+// 30 s on 20k triangles. A count, so the result does not depend on timing.
+constexpr uint32_t kMaxVisits = 96;
 // Candidates per task of the parallel search.
 constexpr size_t kSearchGrain = 64;
 
