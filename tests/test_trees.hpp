@@ -136,11 +136,17 @@ inline RaySetOptions small_rays() {
 
 // Every registered builder, and every builder followed by each pass that keeps the
 // scene (a pass that moves the tree to another scene needs one): the loops over it check
-// a new stage by its registration alone.
+// a new stage by its registration alone. Under the sanitizers (3-7x slower) the passes
+// follow three builders, one of each kind of input a pass meets: a Morton tree (lbvh),
+// a top-down SAH tree (binned_sah) and a spatial-split tree (sbvh); the release run
+// keeps every pair (docs/robustness.md).
 inline std::vector<std::string> every_pipeline() {
   std::vector<std::string> out;
   for (const std::string& b : Registry::instance().builder_names()) {
     out.push_back(b);
+#ifdef BVHLAB_SANITIZED
+    if (b != "lbvh" && b != "binned_sah" && b != "sbvh") continue;
+#endif
     for (const RegistryEntry& e : Registry::instance().entries())
       if (e.is_pass() && !e.needs_target_scene) out.push_back(b + "+" + e.name);
   }
