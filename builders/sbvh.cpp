@@ -255,31 +255,88 @@ class SbvhSplitter {
 
   const Triangle& triangle(const PrimRef& r) const { return scene_.triangles[in_.ids[r.id]]; }
 
-  // Chopped binning of one reference over slabs [first, last] of `s`: the triangle is
-  // clipped at each plane in turn and each piece's box goes to its slab.
+  // Chopped binning of one reference over slabs [first, last] of `s`, in one sweep over
+  // the slabs. A triangle's part in a slab is convex and its corners are the triangle's
+  // corners in the slab and the crossings of its edges with the slab's two planes, so
+  // the part's box is the box of those points: each plane's crossings are computed once,
+  // for the slabs on both sides of it, and no polygon is built (clipping the remaining
+  // polygon at every plane, then taking the piece's bounds, was half the build). The
+  // first and last slab take all of the triangle below and above their inner plane, as
+  // a clip would; the box is then cut to the slab and to the reference's box. A corner on
+  // a plane is in both slabs, an edge ending on a plane crosses nothing: the rule of
+  // core/clip.hpp, whose interpolation this repeats.
   void chop(const PrimRef& r, int axis, const Slabs& s, uint32_t first, uint32_t last, SpatialBins& bins) const {
-    ClipPolygon buf[3];
-    buf[0] = ClipPolygon::of(triangle(r));
-    ClipPolygon* rest = &buf[0];
-    ClipPolygon* below = &buf[1];
-    ClipPolygon* above = &buf[2];
-    PrimRef piece;
-    for (uint32_t j = first; j < last; ++j) {
-      if (!clip_polygon(*rest, axis, double(s.pos[j + 1]), below, above)) {
-        // Rounding piled up vertices: the slabs' part of the reference's box is a
-        // conservative piece for the cost estimate.
-        for (uint32_t k = j; k <= last; ++k) {
-          piece = r;
-          piece.lo[axis] = std::max(r.lo[axis], s.pos[k]);
-          piece.hi[axis] = std::min(r.hi[axis], s.pos[k + 1]);
-          if (piece.lo[axis] <= piece.hi[axis]) bins.box[k].extend(box4(piece));
-        }
-        return;
-      }
-      if (piece_box(*below, r, axis, s.pos[j], s.pos[j + 1], piece)) bins.box[j].extend(box4(piece));
-      std::swap(rest, above);
+    const Triangle& t = triangle(r);
+    double v[3][3];
+    for (int c = 0; c < 3; ++c) {
+      v[0][c] = t.v0[c];
+      v[1][c] = t.v1[c];
+      v[2][c] = t.v2[c];
     }
-    if (piece_box(*rest, r, axis, s.pos[last], s.pos[last + 1], piece)) bins.box[last].extend(box4(piece));
+    // Corners in order along the axis, so each slab takes the next ones.
+    int o[3] = {0, 1, 2};
+    if (v[o[1]][axis] < v[o[0]][axis]) std::swap(o[0], o[1]);
+    if (v[o[2]][axis] < v[o[1]][axis]) std::swap(o[1], o[2]);
+    if (v[o[1]][axis] < v[o[0]][axis]) std::swap(o[0], o[1]);
+    struct DBox {
+      double lo[3], hi[3];
+      void clear() {
+        for (int c = 0; c < 3; ++c) {
+          lo[c] = std::numeric_limits<double>::infinity();
+          hi[c] = -std::numeric_limits<double>::infinity();
+        }
+      }
+      void add(const double* p) {
+        for (int c = 0; c < 3; ++c) {
+          lo[c] = std::min(lo[c], p[c]);
+          hi[c] = std::max(hi[c], p[c]);
+        }
+      }
+      void add(const DBox& b) {
+        for (int c = 0; c < 3; ++c) {
+          lo[c] = std::min(lo[c], b.lo[c]);
+          hi[c] = std::max(hi[c], b.hi[c]);
+        }
+      }
+    };
+    DBox below, above;  // crossings of the slab's lower and upper plane
+    below.clear();
+    int next = 0;  // corners o[0 .. next) lie strictly below the current slab's lower plane
+    for (uint32_t k = first; k <= last; ++k) {
+      DBox piece = below;
+      above.clear();
+      if (k < last) {
+        const double pos = double(s.pos[k + 1]);
+        for (int e = 0; e < 3; ++e) {
+          const double* a = v[e];
+          const double* b = v[e == 2 ? 0 : e + 1];
+          const double da = a[axis] - pos, db = b[axis] - pos;
+          if ((da < 0 && db > 0) || (da > 0 && db < 0)) {
+            const double w = da / (da - db);
+            double x[3];
+            for (int c = 0; c < 3; ++c) x[c] = a[c] + (b[c] - a[c]) * w;
+            x[axis] = pos;
+            above.add(x);
+          }
+        }
+        piece.add(above);
+        // Corners up to the upper plane; those on it stay for the next slab too.
+        for (int i = next; i < 3 && v[o[i]][axis] <= pos; ++i) piece.add(v[o[i]]);
+        while (next < 3 && v[o[next]][axis] < pos) ++next;
+      } else {
+        for (int i = next; i < 3; ++i) piece.add(v[o[i]]);
+      }
+      below = above;
+      if (!(piece.lo[0] <= piece.hi[0])) continue;  // no corner and no crossing: nothing here
+      PrimRef p = r;
+      for (int c = 0; c < 3; ++c) {
+        p.lo[c] = std::max(round_down(piece.lo[c]), r.lo[c]);
+        p.hi[c] = std::min(round_up(piece.hi[c]), r.hi[c]);
+      }
+      p.lo[axis] = std::max(p.lo[axis], s.pos[k]);
+      p.hi[axis] = std::min(p.hi[axis], s.pos[k + 1]);
+      if (p.lo[0] <= p.hi[0] && p.lo[1] <= p.hi[1] && p.lo[2] <= p.hi[2]) bins.box[k].extend(box4(p));
+    }
   }
 
   SpatialSplit find_spatial_split(const Item& node, double area) const {
