@@ -263,79 +263,52 @@ class SbvhSplitter {
   // polygon at every plane, then taking the piece's bounds, was half the build). The
   // first and last slab take all of the triangle below and above their inner plane, as
   // a clip would; the box is then cut to the slab and to the reference's box. A corner on
-  // a plane is in both slabs, an edge ending on a plane crosses nothing: the rule of
-  // core/clip.hpp, whose interpolation this repeats.
+  // a plane is in both slabs, an edge ending on a plane crosses nothing (core/clip.hpp's
+  // rule). These boxes only estimate the children for the cost: they are in float,
+  // rounded to nearest, 4 wide; the boxes a split stores come from split_spatial's clip,
+  // rounded outward.
   void chop(const PrimRef& r, int axis, const Slabs& s, uint32_t first, uint32_t last, SpatialBins& bins) const {
     const Triangle& t = triangle(r);
-    double v[3][3];
-    for (int c = 0; c < 3; ++c) {
-      v[0][c] = t.v0[c];
-      v[1][c] = t.v1[c];
-      v[2][c] = t.v2[c];
-    }
+    const F4 v[3] = {set4(t.v0.x, t.v0.y, t.v0.z), set4(t.v1.x, t.v1.y, t.v1.z), set4(t.v2.x, t.v2.y, t.v2.z)};
+    const float x[3] = {t.v0[axis], t.v1[axis], t.v2[axis]};
     // Corners in order along the axis, so each slab takes the next ones.
     int o[3] = {0, 1, 2};
-    if (v[o[1]][axis] < v[o[0]][axis]) std::swap(o[0], o[1]);
-    if (v[o[2]][axis] < v[o[1]][axis]) std::swap(o[1], o[2]);
-    if (v[o[1]][axis] < v[o[0]][axis]) std::swap(o[0], o[1]);
-    struct DBox {
-      double lo[3], hi[3];
-      void clear() {
-        for (int c = 0; c < 3; ++c) {
-          lo[c] = std::numeric_limits<double>::infinity();
-          hi[c] = -std::numeric_limits<double>::infinity();
-        }
-      }
-      void add(const double* p) {
-        for (int c = 0; c < 3; ++c) {
-          lo[c] = std::min(lo[c], p[c]);
-          hi[c] = std::max(hi[c], p[c]);
-        }
-      }
-      void add(const DBox& b) {
-        for (int c = 0; c < 3; ++c) {
-          lo[c] = std::min(lo[c], b.lo[c]);
-          hi[c] = std::max(hi[c], b.hi[c]);
-        }
-      }
-    };
-    DBox below, above;  // crossings of the slab's lower and upper plane
-    below.clear();
-    int next = 0;  // corners o[0 .. next) lie strictly below the current slab's lower plane
+    if (x[o[1]] < x[o[0]]) std::swap(o[0], o[1]);
+    if (x[o[2]] < x[o[1]]) std::swap(o[1], o[2]);
+    if (x[o[1]] < x[o[0]]) std::swap(o[0], o[1]);
+    const F4 rlo = load4(r.lo), rhi = load4(r.hi);
+    constexpr float kInf = std::numeric_limits<float>::infinity();
+    float cut_lo[4] = {-kInf, -kInf, -kInf, -kInf}, cut_hi[4] = {kInf, kInf, kInf, kInf};
+    Box4 below = Box4::empty();  // crossings of the slab's lower plane
+    int next = 0;                // corners o[0 .. next) lie strictly below the current slab
     for (uint32_t k = first; k <= last; ++k) {
-      DBox piece = below;
-      above.clear();
+      Box4 piece = below, above = Box4::empty();
       if (k < last) {
-        const double pos = double(s.pos[k + 1]);
+        const float pos = s.pos[k + 1];
         for (int e = 0; e < 3; ++e) {
-          const double* a = v[e];
-          const double* b = v[e == 2 ? 0 : e + 1];
-          const double da = a[axis] - pos, db = b[axis] - pos;
-          if ((da < 0 && db > 0) || (da > 0 && db < 0)) {
-            const double w = da / (da - db);
-            double x[3];
-            for (int c = 0; c < 3; ++c) x[c] = a[c] + (b[c] - a[c]) * w;
-            x[axis] = pos;
-            above.add(x);
+          const int b = e == 2 ? 0 : e + 1;
+          // Float differences of floats have the exact sign: the straddle test is exact.
+          const float da = x[e] - pos, db = x[b] - pos;
+          if ((da < 0.f && db > 0.f) || (da > 0.f && db < 0.f)) {
+            const F4 c = add4(v[e], mul4(sub4(v[b], v[e]), splat4(da / (da - db))));
+            above.extend(c, c);
           }
         }
-        piece.add(above);
+        piece.extend(above);
         // Corners up to the upper plane; those on it stay for the next slab too.
-        for (int i = next; i < 3 && v[o[i]][axis] <= pos; ++i) piece.add(v[o[i]]);
-        while (next < 3 && v[o[next]][axis] < pos) ++next;
+        for (int i = next; i < 3 && x[o[i]] <= pos; ++i) piece.extend(v[o[i]], v[o[i]]);
+        while (next < 3 && x[o[next]] < pos) ++next;
       } else {
-        for (int i = next; i < 3; ++i) piece.add(v[o[i]]);
+        for (int i = next; i < 3; ++i) piece.extend(v[o[i]], v[o[i]]);
       }
       below = above;
-      if (!(piece.lo[0] <= piece.hi[0])) continue;  // no corner and no crossing: nothing here
-      PrimRef p = r;
-      for (int c = 0; c < 3; ++c) {
-        p.lo[c] = std::max(round_down(piece.lo[c]), r.lo[c]);
-        p.hi[c] = std::min(round_up(piece.hi[c]), r.hi[c]);
-      }
-      p.lo[axis] = std::max(p.lo[axis], s.pos[k]);
-      p.hi[axis] = std::min(p.hi[axis], s.pos[k + 1]);
-      if (p.lo[0] <= p.hi[0] && p.lo[1] <= p.hi[1] && p.lo[2] <= p.hi[2]) bins.box[k].extend(box4(p));
+      cut_lo[axis] = s.pos[k];
+      cut_hi[axis] = s.pos[k + 1];
+      const Box4 cut{max4(max4(piece.lo, rlo), load4u(cut_lo)), min4(min4(piece.hi, rhi), load4u(cut_hi))};
+      float l[4], h[4];
+      store4(l, cut.lo);
+      store4(h, cut.hi);
+      if (l[0] <= h[0] && l[1] <= h[1] && l[2] <= h[2]) bins.box[k].extend(cut);
     }
   }
 

@@ -28,6 +28,7 @@ struct F4 {
   __m128 v;
 };
 inline F4 load4(const float* p) { return {_mm_load_ps(p)}; }
+inline F4 load4u(const float* p) { return {_mm_loadu_ps(p)}; }
 inline F4 set4(float x, float y, float z) { return {_mm_setr_ps(x, y, z, 0.f)}; }
 inline F4 splat4(float s) { return {_mm_set1_ps(s)}; }
 inline F4 min4(F4 a, F4 b) { return {_mm_min_ps(a.v, b.v)}; }
@@ -42,6 +43,7 @@ struct F4 {
   float v[4];
 };
 inline F4 load4(const float* p) { return {{p[0], p[1], p[2], p[3]}}; }
+inline F4 load4u(const float* p) { return load4(p); }
 inline F4 set4(float x, float y, float z) { return {{x, y, z, 0.f}}; }
 inline F4 splat4(float s) { return {{s, s, s, s}}; }
 #define BVHLAB_F4_OP(name, expr)                    \
