@@ -39,6 +39,7 @@
 #include "builders/binned_sah.hpp"
 #include "core/parallel.hpp"
 #include "builders/detail/binning.hpp"
+#include "builders/detail/exact_split.hpp"
 #include "builders/detail/huge_pages.hpp"
 #include "builders/detail/sah_split.hpp"
 #include "builders/detail/top_down.hpp"
@@ -52,10 +53,6 @@ using namespace detail;  // the box and bin records of builders/detail/binning.h
 constexpr uint32_t kMaxBins = kMaxBinnedSahBins;
 static_assert(kMaxBins <= kMaxBinCount);
 constexpr uint32_t kSmallNodeBins = 8;  // bins_for(): 8 + n/16 below `bins`
-// Nodes of at most this many primitives are split exactly (split_exact). Measured on
-// cgal:refined_elephant@subdiv=2 (one thread, time per node): 1.5x faster than 16
-// bins for n < 8, even at 8..15, slower above (an insertion sort per axis).
-constexpr uint32_t kExactMax = 12;
 // Nodes at least this big bin in parallel, in chunks of kBinChunk primitives. Both are
 // fixed numbers so that the chunk boundaries, hence the merge order of the partial bins
 // (which decides the sign of a zero in a box), do not depend on the machine.
@@ -323,65 +320,15 @@ class BinnedSplitter {
   bool split_exact(const Item& node, Item& left, Item& right) const {
     const uint32_t n = node.end - node.begin;
     PrimRef* p = prims_ + node.begin;  // small nodes always live in the main array
-    float c[3][kExactMax];
-    Box4 box[kExactMax];
-    for (uint32_t i = 0; i < n; ++i) {
-      float cc[4];
-      store4(cc, centroid4(p[i]));
-      for (int a = 0; a < 3; ++a) c[a][i] = cc[a];
-      box[i] = {load4(p[i].lo), load4(p[i].hi)};
-    }
-    uint8_t order[3][kExactMax];
-    for (int a = 0; a < 3; ++a) {
-      uint8_t* o = order[a];
-      for (uint32_t i = 0; i < n; ++i) {  // insertion sort by (centroid, id)
-        uint32_t j = i;
-        for (; j > 0 && (c[a][o[j - 1]] > c[a][i] || (c[a][o[j - 1]] == c[a][i] && p[o[j - 1]].id > p[i].id)); --j)
-          o[j] = o[j - 1];
-        o[j] = static_cast<uint8_t>(i);
-      }
-    }
     const double area = node.bounds.area();
-    double best_cost = std::numeric_limits<double>::infinity();
-    int best_axis = 0;
-    uint32_t best_k = 0;
-    double right_area[kExactMax];
-    for (int a = 0; a < 3; ++a) {
-      const uint8_t* o = order[a];
-      Box4 b = Box4::empty();
-      for (uint32_t k = n - 1; k >= 1; --k) {
-        b.extend(box[o[k]]);
-        right_area[k] = area_of(b);
-      }
-      b = Box4::empty();
-      for (uint32_t k = 1; k < n; ++k) {
-        b.extend(box[o[k - 1]]);
-        const double cost = detail::sah_split_cost(common_, area, area_of(b), k, right_area[k], n - k);
-        if (cost < best_cost) {
-          best_cost = cost;
-          best_axis = a;
-          best_k = k;
-        }
-      }
-    }
-    if (detail::sah_make_leaf(common_, n, true, detail::sah_leaf_cost(common_, area, n), best_cost)) return false;
+    ExactSplit es;
+    find_exact_split(p, n, area, common_, es);
+    if (detail::sah_make_leaf(common_, n, true, detail::sah_leaf_cost(common_, area, n), es.cost)) return false;
     PrimRef tmp[kExactMax];
-    Box4 lb = Box4::empty(), rb = Box4::empty(), lc = Box4::empty(), rc = Box4::empty();
-    for (uint32_t k = 0; k < n; ++k) {
-      const uint32_t i = order[best_axis][k];
-      tmp[k] = p[i];
-      const F4 cc = centroid4(p[i]);
-      if (k < best_k) {
-        lb.extend(box[i]);
-        lc.extend(cc, cc);
-      } else {
-        rb.extend(box[i]);
-        rc.extend(cc, cc);
-      }
-    }
-    std::memcpy(p, tmp, n * sizeof(PrimRef));
-    left = {node.begin, node.begin + best_k, lb.aabb(), lc.aabb(), false};
-    right = {node.begin + best_k, node.end, rb.aabb(), rc.aabb(), false};
+    Box4 lb, rb, lc, rc;
+    apply_exact_split(p, n, es, tmp, lb, rb, lc, rc);
+    left = {node.begin, node.begin + es.k, lb.aabb(), lc.aabb(), false};
+    right = {node.begin + es.k, node.end, rb.aabb(), rc.aabb(), false};
     return true;
   }
 

@@ -47,6 +47,7 @@
 #include <vector>
 
 #include "builders/detail/binning.hpp"
+#include "builders/detail/exact_split.hpp"
 #include "builders/detail/huge_pages.hpp"
 #include "builders/detail/sah_split.hpp"
 #include "builders/detail/top_down.hpp"
@@ -163,6 +164,7 @@ class SbvhSplitter {
     const uint32_t n = node.end - node.begin;
     if (n <= 1 || n <= common_.min_leaf_size) return false;
     const double area = node.bounds.area();
+    if (n <= kExactMax) return split_small(node, area, left, right);
     const BinMap map(node.cbounds, std::min(cfg_.bins, kSmallNodeBins + n / 16));
     ObjectSplit os;
     if (map.any_axis()) os = find_object_split(node, map, area);
@@ -196,6 +198,36 @@ class SbvhSplitter {
   }
 
  private:
+  // A node of at most kExactMax references: binned_sah's exact object split
+  // (detail/exact_split.hpp) against the spatial one.
+  bool split_small(const Item& node, double area, Item& left, Item& right) const {
+    const uint32_t n = node.end - node.begin;
+    PrimRef* p = refs_ + node.begin;
+    ExactSplit es;
+    find_exact_split(p, n, area, common_, es);
+    SpatialSplit ss;
+    if (node.cap > node.end) {
+      Box4 lbox = Box4::empty(), rbox = Box4::empty();
+      for (uint32_t k = 0; k < n; ++k) (k < es.k ? lbox : rbox).extend(es.box[es.order[es.axis][k]]);
+      if (overlap_area(lbox, rbox) > min_overlap_) ss = find_spatial_split(node, area);
+    }
+    const double best = std::min(es.cost, ss.cost);
+    if (detail::sah_make_leaf(common_, n, true, detail::sah_leaf_cost(common_, area, n), best)) return false;
+    if (ss.axis >= 0 && ss.cost < es.cost && split_spatial(node, ss, left, right)) return true;
+    PrimRef tmp[kExactMax];
+    Box4 lb, rb, lc, rc;
+    apply_exact_split(p, n, es, tmp, lb, rb, lc, rc);
+    const uint32_t nl = es.k, nr = n - es.k;
+    place(node, nl, nr, left, right);
+    if (right.begin != node.begin + nl)
+      std::memmove(refs_ + right.begin, refs_ + node.begin + nl, size_t(nr) * sizeof(PrimRef));
+    left.bounds = lb.aabb();
+    right.bounds = rb.aabb();
+    left.cbounds = lc.aabb();
+    right.cbounds = rc.aabb();
+    return true;
+  }
+
   static double overlap_area(const Box4& a, const Box4& b) {
     const Box4 o{max4(a.lo, b.lo), min4(a.hi, b.hi)};
     float l[4], h[4];
@@ -390,23 +422,47 @@ class SbvhSplitter {
     const int axis = ss.axis;
     const Slabs s(node.bounds.min[axis], node.bounds.max[axis], std::min(cfg_.spatial_bins, kSmallNodeBins + n / 16));
     BVHLAB_CHECK(s.pos[ss.plane] == ss.pos);
-    std::vector<PrimRef> src(refs_ + node.begin, refs_ + node.end);
-    std::vector<PrimRef> lout, rout;
+    // The sides are built out of place and copied back over the node's range. Nodes up
+    // to kScratchMax, nearly all the splits, use buffers kept per thread, so a split
+    // allocates nothing; bigger ones take their own (a thread's buffers stay small).
+    constexpr uint32_t kScratchMax = 4096;
+    static thread_local std::vector<PrimRef> kept_l, kept_r;
+    std::vector<PrimRef> own_l, own_r;
+    std::vector<PrimRef>& lout = n <= kScratchMax ? kept_l : own_l;
+    std::vector<PrimRef>& rout = n <= kScratchMax ? kept_r : own_r;
+    lout.clear();
+    rout.clear();
     lout.reserve(ss.nl);
     rout.reserve(ss.nr);
+    // The children's boxes and centroid boxes as the references go in, in array order
+    // (range_bounds's order, so the same zeros' signs).
+    Box4 lb = Box4::empty(), lc = Box4::empty(), rb = Box4::empty(), rc = Box4::empty();
+    auto to_left = [&](const PrimRef& p) {
+      lout.push_back(p);
+      const F4 c = centroid4(p);
+      lb.extend(box4(p));
+      lc.extend(c, c);
+    };
+    auto to_right = [&](const PrimRef& p) {
+      rout.push_back(p);
+      const F4 c = centroid4(p);
+      rb.extend(box4(p));
+      rc.extend(c, c);
+    };
     // Unsplitting (section 4.4) against the children as the binning saw them,
     // updated as references are moved whole.
     Box4 b1 = ss.lbox, b2 = ss.rbox;
     uint32_t n1 = ss.nl, n2 = ss.nr;
-    for (const PrimRef& r : src) {
+    for (uint32_t i = node.begin; i < node.end; ++i) {
+      const PrimRef& r = refs_[i];
       uint32_t first, last;
       s.span(r, axis, first, last);
       if (last < ss.plane) {
-        lout.push_back(r);
+        to_left(r);
         continue;
       }
       if (first >= ss.plane) {
-        rout.push_back(r);
+        to_right(r);
         continue;
       }
       ClipPolygon below, above;
@@ -421,34 +477,34 @@ class SbvhSplitter {
         rp.lo[axis] = ss.pos;
       }
       if (!has_r) {
-        lout.push_back(r);
+        to_left(r);
         --n2;
         continue;
       }
       if (!has_l) {
-        rout.push_back(r);
+        to_right(r);
         --n1;
         continue;
       }
-      const Box4 rb = box4(r);
+      const Box4 whole = box4(r);
       const double a1 = area_of(b1), a2 = area_of(b2);
       Box4 u1 = b1, u2 = b2;
-      u1.extend(rb);
-      u2.extend(rb);
+      u1.extend(whole);
+      u2.extend(whole);
       const double c_split = a1 * n1 + a2 * n2;
       const double c_left = n2 > 1 ? area_of(u1) * n1 + a2 * (n2 - 1) : std::numeric_limits<double>::infinity();
       const double c_right = n1 > 1 ? a1 * (n1 - 1) + area_of(u2) * n2 : std::numeric_limits<double>::infinity();
       if (c_left < c_split && c_left <= c_right) {
-        lout.push_back(r);
+        to_left(r);
         b1 = u1;
         --n2;
       } else if (c_right < c_split) {
-        rout.push_back(r);
+        to_right(r);
         b2 = u2;
         --n1;
       } else {
-        lout.push_back(lp);
-        rout.push_back(rp);
+        to_left(lp);
+        to_right(rp);
       }
     }
     const uint32_t nl = uint32_t(lout.size()), nr = uint32_t(rout.size());
@@ -457,8 +513,10 @@ class SbvhSplitter {
     place(node, nl, nr, left, right);
     std::memcpy(refs_ + left.begin, lout.data(), size_t(nl) * sizeof(PrimRef));
     std::memcpy(refs_ + right.begin, rout.data(), size_t(nr) * sizeof(PrimRef));
-    range_bounds(left.begin, left.end, left.bounds, left.cbounds);
-    range_bounds(right.begin, right.end, right.bounds, right.cbounds);
+    left.bounds = lb.aabb();
+    left.cbounds = lc.aabb();
+    right.bounds = rb.aabb();
+    right.cbounds = rc.aabb();
     return true;
   }
 
