@@ -309,8 +309,10 @@ class SbvhSplitter {
     if (x[o[2]] < x[o[1]]) std::swap(o[1], o[2]);
     if (x[o[1]] < x[o[0]]) std::swap(o[0], o[1]);
     const F4 rlo = load4(r.lo), rhi = load4(r.hi);
-    constexpr float kInf = std::numeric_limits<float>::infinity();
-    float cut_lo[4] = {-kInf, -kInf, -kInf, -kInf}, cut_hi[4] = {kInf, kInf, kInf, kInf};
+    // The slab's planes in the axis lane, no bound in the others; built in registers (a
+    // scalar store into an array then read 4 wide stalled on store forwarding).
+    const F4 lane = lane_mask4(axis);
+    const F4 no_lo = splat4(-std::numeric_limits<float>::infinity()), no_hi = splat4(std::numeric_limits<float>::infinity());
     Box4 below = Box4::empty();  // crossings of the slab's lower plane
     int next = 0;                // corners o[0 .. next) lie strictly below the current slab
     for (uint32_t k = first; k <= last; ++k) {
@@ -334,13 +336,9 @@ class SbvhSplitter {
         for (int i = next; i < 3; ++i) piece.extend(v[o[i]], v[o[i]]);
       }
       below = above;
-      cut_lo[axis] = s.pos[k];
-      cut_hi[axis] = s.pos[k + 1];
-      const Box4 cut{max4(max4(piece.lo, rlo), load4u(cut_lo)), min4(min4(piece.hi, rhi), load4u(cut_hi))};
-      float l[4], h[4];
-      store4(l, cut.lo);
-      store4(h, cut.hi);
-      if (l[0] <= h[0] && l[1] <= h[1] && l[2] <= h[2]) bins.box[k].extend(cut);
+      const Box4 cut{max4(max4(piece.lo, rlo), select4(lane, splat4(s.pos[k]), no_lo)),
+                     min4(min4(piece.hi, rhi), select4(lane, splat4(s.pos[k + 1]), no_hi))};
+      if (le3(cut.lo, cut.hi)) bins.box[k].extend(cut);
     }
   }
 

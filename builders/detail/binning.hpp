@@ -28,7 +28,6 @@ struct F4 {
   __m128 v;
 };
 inline F4 load4(const float* p) { return {_mm_load_ps(p)}; }
-inline F4 load4u(const float* p) { return {_mm_loadu_ps(p)}; }
 inline F4 set4(float x, float y, float z) { return {_mm_setr_ps(x, y, z, 0.f)}; }
 inline F4 splat4(float s) { return {_mm_set1_ps(s)}; }
 inline F4 min4(F4 a, F4 b) { return {_mm_min_ps(a.v, b.v)}; }
@@ -38,12 +37,18 @@ inline F4 sub4(F4 a, F4 b) { return {_mm_sub_ps(a.v, b.v)}; }
 inline F4 mul4(F4 a, F4 b) { return {_mm_mul_ps(a.v, b.v)}; }
 inline void store4(float* p, F4 a) { _mm_storeu_ps(p, a.v); }
 inline void trunc4(F4 a, int32_t* out) { _mm_storeu_si128(reinterpret_cast<__m128i*>(out), _mm_cvttps_epi32(a.v)); }
+// All lanes set in `lane` (0..3), the others clear; select4 takes a where the mask is set.
+inline F4 lane_mask4(int lane) {
+  return {_mm_castsi128_ps(_mm_setr_epi32(lane == 0 ? -1 : 0, lane == 1 ? -1 : 0, lane == 2 ? -1 : 0, lane == 3 ? -1 : 0))};
+}
+inline F4 select4(F4 mask, F4 a, F4 b) { return {_mm_or_ps(_mm_and_ps(mask.v, a.v), _mm_andnot_ps(mask.v, b.v))}; }
+// a <= b in lanes 0..2 (a box with lo a, hi b is not empty); false where either is NaN.
+inline bool le3(F4 a, F4 b) { return (_mm_movemask_ps(_mm_cmple_ps(a.v, b.v)) & 7) == 7; }
 #else
 struct F4 {
   float v[4];
 };
 inline F4 load4(const float* p) { return {{p[0], p[1], p[2], p[3]}}; }
-inline F4 load4u(const float* p) { return load4(p); }
 inline F4 set4(float x, float y, float z) { return {{x, y, z, 0.f}}; }
 inline F4 splat4(float s) { return {{s, s, s, s}}; }
 #define BVHLAB_F4_OP(name, expr)                    \
@@ -62,6 +67,14 @@ inline void store4(float* p, F4 a) { std::memcpy(p, a.v, sizeof a.v); }
 inline void trunc4(F4 a, int32_t* out) {
   for (int i = 0; i < 4; ++i) out[i] = a.v[i] >= 2147483520.f ? INT32_MAX : static_cast<int32_t>(a.v[i]);
 }
+// The mask is a lane index here: the portable path has no bit masks.
+inline F4 lane_mask4(int lane) { return {{float(lane), 0.f, 0.f, 0.f}}; }
+inline F4 select4(F4 mask, F4 a, F4 b) {
+  F4 r = b;
+  r.v[int(mask.v[0])] = a.v[int(mask.v[0])];
+  return r;
+}
+inline bool le3(F4 a, F4 b) { return a.v[0] <= b.v[0] && a.v[1] <= b.v[1] && a.v[2] <= b.v[2]; }
 #endif
 
 // Trivially constructible, so the 1.4M-record array is never zero-filled.
