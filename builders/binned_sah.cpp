@@ -208,10 +208,8 @@ class BinnedSplitter {
   uint32_t partition(const Item& node, const BinMap& map, int axis, int32_t split_bin, Aabb& lcb, Aabb& rcb) const {
     Box4 lc = Box4::empty(), rc = Box4::empty();
     auto goes_left = [&](const PrimRef& p, F4& c) {
-      int32_t k[4];
       c = centroid4(p);
-      map.bin_of(c, k);
-      return k[axis] < split_bin;
+      return map.left_of(c, axis, split_bin);
     };
     uint32_t l = node.begin, r = node.end;
     F4 c;
@@ -250,10 +248,8 @@ class BinnedSplitter {
     };
     std::unique_ptr<ChunkSide[]> side(new ChunkSide[chunks]);
     auto goes_left = [&](const PrimRef& p, F4& c) {
-      int32_t k[4];
       c = centroid4(p);
-      map.bin_of(c, k);
-      return k[axis] < split_bin;
+      return map.left_of(c, axis, split_bin);
     };
     auto chunk_range = [&](uint32_t c) {
       const uint32_t b = node.begin + c * kBinChunk;

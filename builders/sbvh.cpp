@@ -523,10 +523,8 @@ class SbvhSplitter {
   void split_object(const Item& node, const BinMap& map, const ObjectSplit& os, Item& left, Item& right) const {
     Box4 lc = Box4::empty(), rc = Box4::empty();
     auto goes_left = [&](const PrimRef& p, F4& c) {
-      int32_t k[4];
       c = centroid4(p);
-      map.bin_of(c, k);
-      return k[os.axis] < int32_t(os.bin);
+      return map.left_of(c, os.axis, int32_t(os.bin));
     };
     uint32_t l = node.begin, r = node.end;
     F4 c;

@@ -131,6 +131,13 @@ struct BinMap {
     trunc4(mul4(sub4(c, origin), scale), out);
     for (int a = 0; a < 3; ++a) out[a] = std::clamp(out[a], 0, last);
   }
+  // bin_of(c)[axis] < split for 1 <= split <= last, without the clamps: a bin below 0
+  // is below split either way, one above last is not (the partitions' test).
+  bool left_of(F4 c, int axis, int32_t split) const {
+    int32_t k[4];
+    trunc4(mul4(sub4(c, origin), scale), k);
+    return k[axis] < split;
+  }
 };
 
 struct BinSet {
