@@ -63,6 +63,12 @@ using namespace detail;  // boxes and bins (detail/binning.hpp), the top-down re
 constexpr uint32_t kMaxBins = kMaxSbvhBins;
 static_assert(kMaxBins <= kMaxBinCount);
 constexpr uint32_t kSmallNodeBins = 8;  // bins of a small node: 8 + n/16, as binned_sah
+// Nodes of at least kParallelBinMin references bin (object and spatial) in parallel over
+// chunks of kBinChunk, merged in chunk order, as binned_sah: fixed numbers, so the
+// merge order, hence the tree bytes, are the same at any thread count. Only the top
+// levels are this big; below, the subtrees are the parallelism.
+constexpr uint32_t kParallelBinMin = 1u << 16;
+constexpr uint32_t kBinChunk = 1u << 14;
 
 struct SbvhItem {
   uint32_t begin = 0, end = 0;
@@ -151,6 +157,20 @@ struct SpatialSplit {
 struct SpatialBins {
   Box4 box[kMaxBins];
   uint32_t enter[kMaxBins], leave[kMaxBins];
+
+  void clear(uint32_t nb) {
+    for (uint32_t b = 0; b < nb; ++b) {
+      box[b] = Box4::empty();
+      enter[b] = leave[b] = 0;
+    }
+  }
+  void merge(const SpatialBins& o, uint32_t nb) {
+    for (uint32_t b = 0; b < nb; ++b) {
+      box[b].extend(o.box[b]);
+      enter[b] += o.enter[b];
+      leave[b] += o.leave[b];
+    }
+  }
 };
 
 class SbvhSplitter {
@@ -241,7 +261,17 @@ class SbvhSplitter {
     const uint32_t nb = map.last + 1;
     BinSet bins;  // not initialised: cleared for the `nb` bins used
     bins.clear(nb);
-    bins.add(refs_, node.begin, node.end, map);
+    const uint32_t n = node.end - node.begin;
+    if (n < kParallelBinMin) {
+      bins.add(refs_, node.begin, node.end, map);
+    } else {
+      std::unique_ptr<BinSet[]> part(new BinSet[chunks_of(n)]);  // default-init: no zero fill
+      par::for_chunks<uint32_t>(n, kBinChunk, [&](uint32_t c, uint32_t b, uint32_t e) {
+        part[c].clear(nb);
+        part[c].add(refs_, node.begin + b, node.begin + e, map);
+      });
+      for (uint32_t c = 0; c < chunks_of(n); ++c) bins.merge(part[c], nb);
+    }
     ObjectSplit best;
     double right_area[kMaxBins];
     uint32_t right_count[kMaxBins];
@@ -342,31 +372,45 @@ class SbvhSplitter {
     }
   }
 
+  static uint32_t chunks_of(uint32_t n) { return (n + kBinChunk - 1) / kBinChunk; }
+
+  // Spatial bins of references [begin, end) on one axis, cleared first.
+  void bin_spatial(uint32_t begin, uint32_t end, int a, const Slabs& s, SpatialBins& bins) const {
+    bins.clear(s.nb);
+    for (uint32_t i = begin; i < end; ++i) {
+      const PrimRef& r = refs_[i];
+      uint32_t first, last;
+      s.span(r, a, first, last);
+      ++bins.enter[first];
+      ++bins.leave[last];
+      if (first == last)
+        bins.box[first].extend(box4(r));
+      else
+        chop(r, a, s, first, last, bins);
+    }
+  }
+
   SpatialSplit find_spatial_split(const Item& node, double area) const {
     const uint32_t n = node.end - node.begin;
     const uint32_t nb = std::min(cfg_.spatial_bins, kSmallNodeBins + n / 16);
     const uint64_t room = uint64_t(node.cap) - node.begin;
     SpatialSplit best;
     SpatialBins bins;
+    std::unique_ptr<SpatialBins[]> part;  // per chunk, for big nodes
+    if (n >= kParallelBinMin) part.reset(new SpatialBins[chunks_of(n)]);
     double right_area[kMaxBins];
     uint32_t right_count[kMaxBins];
     for (int a = 0; a < 3; ++a) {
       if (!(node.bounds.max[a] > node.bounds.min[a])) continue;
       const Slabs s(node.bounds.min[a], node.bounds.max[a], nb);
-      for (uint32_t b = 0; b < nb; ++b) {
-        bins.box[b] = Box4::empty();
-        bins.enter[b] = bins.leave[b] = 0;
-      }
-      for (uint32_t i = node.begin; i < node.end; ++i) {
-        const PrimRef& r = refs_[i];
-        uint32_t first, last;
-        s.span(r, a, first, last);
-        ++bins.enter[first];
-        ++bins.leave[last];
-        if (first == last)
-          bins.box[first].extend(box4(r));
-        else
-          chop(r, a, s, first, last, bins);
+      if (n < kParallelBinMin) {
+        bin_spatial(node.begin, node.end, a, s, bins);
+      } else {
+        par::for_chunks<uint32_t>(n, kBinChunk, [&](uint32_t c, uint32_t b, uint32_t e) {
+          bin_spatial(node.begin + b, node.begin + e, a, s, part[c]);
+        });
+        bins.clear(nb);
+        for (uint32_t c = 0; c < chunks_of(n); ++c) bins.merge(part[c], nb);
       }
       Box4 box = Box4::empty();
       uint32_t cnt = 0;
