@@ -6,9 +6,12 @@
 //  - an object split: centroids binned as binned_sah does (Wald 2007), the same bins,
 //    the same small-node rule, the same partition arithmetic (detail/binning.hpp);
 //  - a spatial split: `spatial_bins` equal slabs per axis of the node's box, every
-//    reference "chopped" into the slabs it spans (the triangle clipped at each plane,
-//    core/clip.hpp), counted where it enters and where it leaves (section 4.2). A split
-//    at a plane duplicates the references that straddle it.
+//    reference "chopped" into the slabs it spans (the box of the triangle's part in
+//    each slab, from its corners and edge crossings: chop()), counted where it enters
+//    and where it leaves (section 4.2). A split at a plane duplicates the references
+//    that straddle it, cut by the clip of core/clip.hpp.
+// Nodes of at most 12 references take binned_sah's exact object split instead of bins
+// (detail/exact_split.hpp); nodes of 65,536 or more bin in parallel over fixed chunks.
 // Spatial splits are searched only where the object split's two children overlap by
 // more than alpha * SA(root) (section 4.3, their lambda): elsewhere they cannot gain
 // much, and the search is most of the build time. After choosing a spatial split each
