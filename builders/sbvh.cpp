@@ -6,9 +6,12 @@
 //  - an object split: centroids binned as binned_sah does (Wald 2007), the same bins,
 //    the same small-node rule, the same partition arithmetic (detail/binning.hpp);
 //  - a spatial split: `spatial_bins` equal slabs per axis of the node's box, every
-//    reference "chopped" into the slabs it spans (the triangle clipped at each plane,
-//    core/clip.hpp), counted where it enters and where it leaves (section 4.2). A split
-//    at a plane duplicates the references that straddle it.
+//    reference "chopped" into the slabs it spans (the box of the triangle's part in
+//    each slab, from its corners and edge crossings: chop()), counted where it enters
+//    and where it leaves (section 4.2). A split at a plane duplicates the references
+//    that straddle it, cut by the clip of core/clip.hpp.
+// Nodes of at most 12 references take binned_sah's exact object split instead of bins
+// (detail/exact_split.hpp); nodes of 65,536 or more bin in parallel over fixed chunks.
 // Spatial splits are searched only where the object split's two children overlap by
 // more than alpha * SA(root) (section 4.3, their lambda): elsewhere they cannot gain
 // much, and the search is most of the build time. After choosing a spatial split each
@@ -47,6 +50,7 @@
 #include <vector>
 
 #include "builders/detail/binning.hpp"
+#include "builders/detail/exact_split.hpp"
 #include "builders/detail/huge_pages.hpp"
 #include "builders/detail/sah_split.hpp"
 #include "builders/detail/top_down.hpp"
@@ -62,6 +66,12 @@ using namespace detail;  // boxes and bins (detail/binning.hpp), the top-down re
 constexpr uint32_t kMaxBins = kMaxSbvhBins;
 static_assert(kMaxBins <= kMaxBinCount);
 constexpr uint32_t kSmallNodeBins = 8;  // bins of a small node: 8 + n/16, as binned_sah
+// Nodes of at least kParallelBinMin references bin (object and spatial) in parallel over
+// chunks of kBinChunk, merged in chunk order, as binned_sah: fixed numbers, so the
+// merge order, hence the tree bytes, are the same at any thread count. Only the top
+// levels are this big; below, the subtrees are the parallelism.
+constexpr uint32_t kParallelBinMin = 1u << 16;
+constexpr uint32_t kBinChunk = 1u << 14;
 
 struct SbvhItem {
   uint32_t begin = 0, end = 0;
@@ -150,6 +160,20 @@ struct SpatialSplit {
 struct SpatialBins {
   Box4 box[kMaxBins];
   uint32_t enter[kMaxBins], leave[kMaxBins];
+
+  void clear(uint32_t nb) {
+    for (uint32_t b = 0; b < nb; ++b) {
+      box[b] = Box4::empty();
+      enter[b] = leave[b] = 0;
+    }
+  }
+  void merge(const SpatialBins& o, uint32_t nb) {
+    for (uint32_t b = 0; b < nb; ++b) {
+      box[b].extend(o.box[b]);
+      enter[b] += o.enter[b];
+      leave[b] += o.leave[b];
+    }
+  }
 };
 
 class SbvhSplitter {
@@ -163,6 +187,7 @@ class SbvhSplitter {
     const uint32_t n = node.end - node.begin;
     if (n <= 1 || n <= common_.min_leaf_size) return false;
     const double area = node.bounds.area();
+    if (n <= kExactMax) return split_small(node, area, left, right);
     const BinMap map(node.cbounds, std::min(cfg_.bins, kSmallNodeBins + n / 16));
     ObjectSplit os;
     if (map.any_axis()) os = find_object_split(node, map, area);
@@ -196,6 +221,36 @@ class SbvhSplitter {
   }
 
  private:
+  // A node of at most kExactMax references: binned_sah's exact object split
+  // (detail/exact_split.hpp) against the spatial one.
+  bool split_small(const Item& node, double area, Item& left, Item& right) const {
+    const uint32_t n = node.end - node.begin;
+    PrimRef* p = refs_ + node.begin;
+    ExactSplit es;
+    find_exact_split(p, n, area, common_, es);
+    SpatialSplit ss;
+    if (node.cap > node.end) {
+      Box4 lbox = Box4::empty(), rbox = Box4::empty();
+      for (uint32_t k = 0; k < n; ++k) (k < es.k ? lbox : rbox).extend(es.box[es.order[es.axis][k]]);
+      if (overlap_area(lbox, rbox) > min_overlap_) ss = find_spatial_split(node, area);
+    }
+    const double best = std::min(es.cost, ss.cost);
+    if (detail::sah_make_leaf(common_, n, true, detail::sah_leaf_cost(common_, area, n), best)) return false;
+    if (ss.axis >= 0 && ss.cost < es.cost && split_spatial(node, ss, left, right)) return true;
+    PrimRef tmp[kExactMax];
+    Box4 lb, rb, lc, rc;
+    apply_exact_split(p, n, es, tmp, lb, rb, lc, rc);
+    const uint32_t nl = es.k, nr = n - es.k;
+    place(node, nl, nr, left, right);
+    if (right.begin != node.begin + nl)
+      std::memmove(refs_ + right.begin, refs_ + node.begin + nl, size_t(nr) * sizeof(PrimRef));
+    left.bounds = lb.aabb();
+    right.bounds = rb.aabb();
+    left.cbounds = lc.aabb();
+    right.cbounds = rc.aabb();
+    return true;
+  }
+
   static double overlap_area(const Box4& a, const Box4& b) {
     const Box4 o{max4(a.lo, b.lo), min4(a.hi, b.hi)};
     float l[4], h[4];
@@ -209,7 +264,17 @@ class SbvhSplitter {
     const uint32_t nb = map.last + 1;
     BinSet bins;  // not initialised: cleared for the `nb` bins used
     bins.clear(nb);
-    bins.add(refs_, node.begin, node.end, map);
+    const uint32_t n = node.end - node.begin;
+    if (n < kParallelBinMin) {
+      bins.add(refs_, node.begin, node.end, map);
+    } else {
+      std::unique_ptr<BinSet[]> part(new BinSet[chunks_of(n)]);  // default-init: no zero fill
+      par::for_chunks<uint32_t>(n, kBinChunk, [&](uint32_t c, uint32_t b, uint32_t e) {
+        part[c].clear(nb);
+        part[c].add(refs_, node.begin + b, node.begin + e, map);
+      });
+      for (uint32_t c = 0; c < chunks_of(n); ++c) bins.merge(part[c], nb);
+    }
     ObjectSplit best;
     double right_area[kMaxBins];
     uint32_t right_count[kMaxBins];
@@ -255,31 +320,77 @@ class SbvhSplitter {
 
   const Triangle& triangle(const PrimRef& r) const { return scene_.triangles[in_.ids[r.id]]; }
 
-  // Chopped binning of one reference over slabs [first, last] of `s`: the triangle is
-  // clipped at each plane in turn and each piece's box goes to its slab.
+  // Chopped binning of one reference over slabs [first, last] of `s`, in one sweep over
+  // the slabs. A triangle's part in a slab is convex and its corners are the triangle's
+  // corners in the slab and the crossings of its edges with the slab's two planes, so
+  // the part's box is the box of those points: each plane's crossings are computed once,
+  // for the slabs on both sides of it, and no polygon is built (clipping the remaining
+  // polygon at every plane, then taking the piece's bounds, was half the build). The
+  // first and last slab take all of the triangle below and above their inner plane, as
+  // a clip would; the box is then cut to the slab and to the reference's box. A corner on
+  // a plane is in both slabs, an edge ending on a plane crosses nothing (core/clip.hpp's
+  // rule). These boxes only estimate the children for the cost: they are in float,
+  // rounded to nearest, 4 wide; the boxes a split stores come from split_spatial's clip,
+  // rounded outward.
   void chop(const PrimRef& r, int axis, const Slabs& s, uint32_t first, uint32_t last, SpatialBins& bins) const {
-    ClipPolygon buf[3];
-    buf[0] = ClipPolygon::of(triangle(r));
-    ClipPolygon* rest = &buf[0];
-    ClipPolygon* below = &buf[1];
-    ClipPolygon* above = &buf[2];
-    PrimRef piece;
-    for (uint32_t j = first; j < last; ++j) {
-      if (!clip_polygon(*rest, axis, double(s.pos[j + 1]), below, above)) {
-        // Rounding piled up vertices: the slabs' part of the reference's box is a
-        // conservative piece for the cost estimate.
-        for (uint32_t k = j; k <= last; ++k) {
-          piece = r;
-          piece.lo[axis] = std::max(r.lo[axis], s.pos[k]);
-          piece.hi[axis] = std::min(r.hi[axis], s.pos[k + 1]);
-          if (piece.lo[axis] <= piece.hi[axis]) bins.box[k].extend(box4(piece));
+    const Triangle& t = triangle(r);
+    const F4 v[3] = {set4(t.v0.x, t.v0.y, t.v0.z), set4(t.v1.x, t.v1.y, t.v1.z), set4(t.v2.x, t.v2.y, t.v2.z)};
+    const float x[3] = {t.v0[axis], t.v1[axis], t.v2[axis]};
+    // Corners in order along the axis, so each slab takes the next ones.
+    int o[3] = {0, 1, 2};
+    if (x[o[1]] < x[o[0]]) std::swap(o[0], o[1]);
+    if (x[o[2]] < x[o[1]]) std::swap(o[1], o[2]);
+    if (x[o[1]] < x[o[0]]) std::swap(o[0], o[1]);
+    const F4 rlo = load4(r.lo), rhi = load4(r.hi);
+    // The slab's planes in the axis lane, no bound in the others; built in registers (a
+    // scalar store into an array then read 4 wide stalled on store forwarding).
+    const F4 lane = lane_mask4(axis);
+    const F4 no_lo = splat4(-std::numeric_limits<float>::infinity()), no_hi = splat4(std::numeric_limits<float>::infinity());
+    Box4 below = Box4::empty();  // crossings of the slab's lower plane
+    int next = 0;                // corners o[0 .. next) lie strictly below the current slab
+    for (uint32_t k = first; k <= last; ++k) {
+      Box4 piece = below, above = Box4::empty();
+      if (k < last) {
+        const float pos = s.pos[k + 1];
+        for (int e = 0; e < 3; ++e) {
+          const int b = e == 2 ? 0 : e + 1;
+          // Float differences of floats have the exact sign: the straddle test is exact.
+          const float da = x[e] - pos, db = x[b] - pos;
+          if ((da < 0.f && db > 0.f) || (da > 0.f && db < 0.f)) {
+            const F4 c = add4(v[e], mul4(sub4(v[b], v[e]), splat4(da / (da - db))));
+            above.extend(c, c);
+          }
         }
-        return;
+        piece.extend(above);
+        // Corners up to the upper plane; those on it stay for the next slab too.
+        for (int i = next; i < 3 && x[o[i]] <= pos; ++i) piece.extend(v[o[i]], v[o[i]]);
+        while (next < 3 && x[o[next]] < pos) ++next;
+      } else {
+        for (int i = next; i < 3; ++i) piece.extend(v[o[i]], v[o[i]]);
       }
-      if (piece_box(*below, r, axis, s.pos[j], s.pos[j + 1], piece)) bins.box[j].extend(box4(piece));
-      std::swap(rest, above);
+      below = above;
+      const Box4 cut{max4(max4(piece.lo, rlo), select4(lane, splat4(s.pos[k]), no_lo)),
+                     min4(min4(piece.hi, rhi), select4(lane, splat4(s.pos[k + 1]), no_hi))};
+      if (le3(cut.lo, cut.hi)) bins.box[k].extend(cut);
     }
-    if (piece_box(*rest, r, axis, s.pos[last], s.pos[last + 1], piece)) bins.box[last].extend(box4(piece));
+  }
+
+  static uint32_t chunks_of(uint32_t n) { return (n + kBinChunk - 1) / kBinChunk; }
+
+  // Spatial bins of references [begin, end) on one axis, cleared first.
+  void bin_spatial(uint32_t begin, uint32_t end, int a, const Slabs& s, SpatialBins& bins) const {
+    bins.clear(s.nb);
+    for (uint32_t i = begin; i < end; ++i) {
+      const PrimRef& r = refs_[i];
+      uint32_t first, last;
+      s.span(r, a, first, last);
+      ++bins.enter[first];
+      ++bins.leave[last];
+      if (first == last)
+        bins.box[first].extend(box4(r));
+      else
+        chop(r, a, s, first, last, bins);
+    }
   }
 
   SpatialSplit find_spatial_split(const Item& node, double area) const {
@@ -288,25 +399,21 @@ class SbvhSplitter {
     const uint64_t room = uint64_t(node.cap) - node.begin;
     SpatialSplit best;
     SpatialBins bins;
+    std::unique_ptr<SpatialBins[]> part;  // per chunk, for big nodes
+    if (n >= kParallelBinMin) part.reset(new SpatialBins[chunks_of(n)]);
     double right_area[kMaxBins];
     uint32_t right_count[kMaxBins];
     for (int a = 0; a < 3; ++a) {
       if (!(node.bounds.max[a] > node.bounds.min[a])) continue;
       const Slabs s(node.bounds.min[a], node.bounds.max[a], nb);
-      for (uint32_t b = 0; b < nb; ++b) {
-        bins.box[b] = Box4::empty();
-        bins.enter[b] = bins.leave[b] = 0;
-      }
-      for (uint32_t i = node.begin; i < node.end; ++i) {
-        const PrimRef& r = refs_[i];
-        uint32_t first, last;
-        s.span(r, a, first, last);
-        ++bins.enter[first];
-        ++bins.leave[last];
-        if (first == last)
-          bins.box[first].extend(box4(r));
-        else
-          chop(r, a, s, first, last, bins);
+      if (n < kParallelBinMin) {
+        bin_spatial(node.begin, node.end, a, s, bins);
+      } else {
+        par::for_chunks<uint32_t>(n, kBinChunk, [&](uint32_t c, uint32_t b, uint32_t e) {
+          bin_spatial(node.begin + b, node.begin + e, a, s, part[c]);
+        });
+        bins.clear(nb);
+        for (uint32_t c = 0; c < chunks_of(n); ++c) bins.merge(part[c], nb);
       }
       Box4 box = Box4::empty();
       uint32_t cnt = 0;
@@ -360,23 +467,47 @@ class SbvhSplitter {
     const int axis = ss.axis;
     const Slabs s(node.bounds.min[axis], node.bounds.max[axis], std::min(cfg_.spatial_bins, kSmallNodeBins + n / 16));
     BVHLAB_CHECK(s.pos[ss.plane] == ss.pos);
-    std::vector<PrimRef> src(refs_ + node.begin, refs_ + node.end);
-    std::vector<PrimRef> lout, rout;
+    // The sides are built out of place and copied back over the node's range. Nodes up
+    // to kScratchMax, nearly all the splits, use buffers kept per thread, so a split
+    // allocates nothing; bigger ones take their own (a thread's buffers stay small).
+    constexpr uint32_t kScratchMax = 4096;
+    static thread_local std::vector<PrimRef> kept_l, kept_r;
+    std::vector<PrimRef> own_l, own_r;
+    std::vector<PrimRef>& lout = n <= kScratchMax ? kept_l : own_l;
+    std::vector<PrimRef>& rout = n <= kScratchMax ? kept_r : own_r;
+    lout.clear();
+    rout.clear();
     lout.reserve(ss.nl);
     rout.reserve(ss.nr);
+    // The children's boxes and centroid boxes as the references go in, in array order
+    // (range_bounds's order, so the same zeros' signs).
+    Box4 lb = Box4::empty(), lc = Box4::empty(), rb = Box4::empty(), rc = Box4::empty();
+    auto to_left = [&](const PrimRef& p) {
+      lout.push_back(p);
+      const F4 c = centroid4(p);
+      lb.extend(box4(p));
+      lc.extend(c, c);
+    };
+    auto to_right = [&](const PrimRef& p) {
+      rout.push_back(p);
+      const F4 c = centroid4(p);
+      rb.extend(box4(p));
+      rc.extend(c, c);
+    };
     // Unsplitting (section 4.4) against the children as the binning saw them,
     // updated as references are moved whole.
     Box4 b1 = ss.lbox, b2 = ss.rbox;
     uint32_t n1 = ss.nl, n2 = ss.nr;
-    for (const PrimRef& r : src) {
+    for (uint32_t i = node.begin; i < node.end; ++i) {
+      const PrimRef& r = refs_[i];
       uint32_t first, last;
       s.span(r, axis, first, last);
       if (last < ss.plane) {
-        lout.push_back(r);
+        to_left(r);
         continue;
       }
       if (first >= ss.plane) {
-        rout.push_back(r);
+        to_right(r);
         continue;
       }
       ClipPolygon below, above;
@@ -391,34 +522,34 @@ class SbvhSplitter {
         rp.lo[axis] = ss.pos;
       }
       if (!has_r) {
-        lout.push_back(r);
+        to_left(r);
         --n2;
         continue;
       }
       if (!has_l) {
-        rout.push_back(r);
+        to_right(r);
         --n1;
         continue;
       }
-      const Box4 rb = box4(r);
+      const Box4 whole = box4(r);
       const double a1 = area_of(b1), a2 = area_of(b2);
       Box4 u1 = b1, u2 = b2;
-      u1.extend(rb);
-      u2.extend(rb);
+      u1.extend(whole);
+      u2.extend(whole);
       const double c_split = a1 * n1 + a2 * n2;
       const double c_left = n2 > 1 ? area_of(u1) * n1 + a2 * (n2 - 1) : std::numeric_limits<double>::infinity();
       const double c_right = n1 > 1 ? a1 * (n1 - 1) + area_of(u2) * n2 : std::numeric_limits<double>::infinity();
       if (c_left < c_split && c_left <= c_right) {
-        lout.push_back(r);
+        to_left(r);
         b1 = u1;
         --n2;
       } else if (c_right < c_split) {
-        rout.push_back(r);
+        to_right(r);
         b2 = u2;
         --n1;
       } else {
-        lout.push_back(lp);
-        rout.push_back(rp);
+        to_left(lp);
+        to_right(rp);
       }
     }
     const uint32_t nl = uint32_t(lout.size()), nr = uint32_t(rout.size());
@@ -427,8 +558,10 @@ class SbvhSplitter {
     place(node, nl, nr, left, right);
     std::memcpy(refs_ + left.begin, lout.data(), size_t(nl) * sizeof(PrimRef));
     std::memcpy(refs_ + right.begin, rout.data(), size_t(nr) * sizeof(PrimRef));
-    range_bounds(left.begin, left.end, left.bounds, left.cbounds);
-    range_bounds(right.begin, right.end, right.bounds, right.cbounds);
+    left.bounds = lb.aabb();
+    left.cbounds = lc.aabb();
+    right.bounds = rb.aabb();
+    right.cbounds = rc.aabb();
     return true;
   }
 
@@ -437,10 +570,8 @@ class SbvhSplitter {
   void split_object(const Item& node, const BinMap& map, const ObjectSplit& os, Item& left, Item& right) const {
     Box4 lc = Box4::empty(), rc = Box4::empty();
     auto goes_left = [&](const PrimRef& p, F4& c) {
-      int32_t k[4];
       c = centroid4(p);
-      map.bin_of(c, k);
-      return k[os.axis] < int32_t(os.bin);
+      return map.left_of(c, os.axis, int32_t(os.bin));
     };
     uint32_t l = node.begin, r = node.end;
     F4 c;

@@ -37,6 +37,13 @@ inline F4 sub4(F4 a, F4 b) { return {_mm_sub_ps(a.v, b.v)}; }
 inline F4 mul4(F4 a, F4 b) { return {_mm_mul_ps(a.v, b.v)}; }
 inline void store4(float* p, F4 a) { _mm_storeu_ps(p, a.v); }
 inline void trunc4(F4 a, int32_t* out) { _mm_storeu_si128(reinterpret_cast<__m128i*>(out), _mm_cvttps_epi32(a.v)); }
+// All lanes set in `lane` (0..3), the others clear; select4 takes a where the mask is set.
+inline F4 lane_mask4(int lane) {
+  return {_mm_castsi128_ps(_mm_setr_epi32(lane == 0 ? -1 : 0, lane == 1 ? -1 : 0, lane == 2 ? -1 : 0, lane == 3 ? -1 : 0))};
+}
+inline F4 select4(F4 mask, F4 a, F4 b) { return {_mm_or_ps(_mm_and_ps(mask.v, a.v), _mm_andnot_ps(mask.v, b.v))}; }
+// a <= b in lanes 0..2 (a box with lo a, hi b is not empty); false where either is NaN.
+inline bool le3(F4 a, F4 b) { return (_mm_movemask_ps(_mm_cmple_ps(a.v, b.v)) & 7) == 7; }
 #else
 struct F4 {
   float v[4];
@@ -60,6 +67,14 @@ inline void store4(float* p, F4 a) { std::memcpy(p, a.v, sizeof a.v); }
 inline void trunc4(F4 a, int32_t* out) {
   for (int i = 0; i < 4; ++i) out[i] = a.v[i] >= 2147483520.f ? INT32_MAX : static_cast<int32_t>(a.v[i]);
 }
+// The mask is a lane index here: the portable path has no bit masks.
+inline F4 lane_mask4(int lane) { return {{float(lane), 0.f, 0.f, 0.f}}; }
+inline F4 select4(F4 mask, F4 a, F4 b) {
+  F4 r = b;
+  r.v[int(mask.v[0])] = a.v[int(mask.v[0])];
+  return r;
+}
+inline bool le3(F4 a, F4 b) { return a.v[0] <= b.v[0] && a.v[1] <= b.v[1] && a.v[2] <= b.v[2]; }
 #endif
 
 // Trivially constructible, so the 1.4M-record array is never zero-filled.
@@ -115,6 +130,13 @@ struct BinMap {
   void bin_of(F4 c, int32_t out[4]) const {
     trunc4(mul4(sub4(c, origin), scale), out);
     for (int a = 0; a < 3; ++a) out[a] = std::clamp(out[a], 0, last);
+  }
+  // bin_of(c)[axis] < split for 1 <= split <= last, without the clamps: a bin below 0
+  // is below split either way, one above last is not (the partitions' test).
+  bool left_of(F4 c, int axis, int32_t split) const {
+    int32_t k[4];
+    trunc4(mul4(sub4(c, origin), scale), k);
+    return k[axis] < split;
   }
 };
 
