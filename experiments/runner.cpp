@@ -16,8 +16,10 @@
 #include "builders/builder.hpp"
 #include "core/build_info.hpp"
 #include "core/error.hpp"
+#include "core/tree_io.hpp"
 #include "datasets/scenes.hpp"
 #include "experiments/commands.hpp"
+#include "experiments/results_csv.hpp"
 #include "experiments/summary.hpp"
 
 namespace bvhlab {
@@ -61,13 +63,16 @@ void parse_shard(const std::string& text, unsigned& shard, unsigned& shards) {
 namespace {
 
 // `configurations`: how many the whole experiment has, so that a shard's file, or a
-// merge of some shards, says plainly what it covers.
+// merge of some shards, says plainly what it covers. results.csv is the same results
+// flattened (results_csv.hpp); each file is written atomically.
 void write_results(const std::string& dir, const std::string& name, const std::string& shard, size_t configurations,
                    Json results) {
   const size_t n = results.size();
+  const std::string csv = results_csv(results);
   Json out{{"schema", kResultsSchema}, {"experiment", name},   {"shard", shard},
            {"configurations", configurations}, {"complete", n == configurations}, {"results", std::move(results)}};
   write_json((fs::path(dir) / "results.json").string(), out);
+  write_file_atomic((fs::path(dir) / "results.csv").string(), csv);
 }
 
 }  // namespace

@@ -11,6 +11,7 @@
 
 #include "builders/builder.hpp"
 #include "core/error.hpp"
+#include "experiments/results_csv.hpp"
 
 namespace bvhlab {
 namespace {
@@ -225,16 +226,15 @@ class Table {
 
 void print_summary(const Json& results, std::ostream& os, bool markdown) { Table(results, markdown).print(os); }
 
-int cmd_summary(const std::string& path, bool markdown) {
+int cmd_summary(const std::string& path, SummaryFormat format) {
   const Json j = read_json_file(path);
-  if (j.is_object() && j.value("schema", "") == kResultsSchema) {
-    print_summary(j["results"], std::cout, markdown);
+  const auto print = [&](const Json& results) {
+    if (format == SummaryFormat::csv) std::cout << results_csv(results);
+    else print_summary(results, std::cout, format == SummaryFormat::markdown);
     return 0;
-  }
-  if (j.is_object() && j.value("schema", "") == kResultSchema) {
-    print_summary(Json::array({j}), std::cout, markdown);
-    return 0;
-  }
+  };
+  if (j.is_object() && j.value("schema", "") == kResultsSchema) return print(j["results"]);
+  if (j.is_object() && j.value("schema", "") == kResultSchema) return print(Json::array({j}));
   throw InputError(path + ": neither a " + std::string(kResultsSchema) + " file (bvhlab run) nor a " +
                    std::string(kResultSchema) + " result (bvhlab build/eval --json)");
 }

@@ -16,8 +16,11 @@ namespace bvhlab {
 // (one thread) per ray set, for docs and notes.
 void print_summary(const Json& results, std::ostream& os, bool markdown = false);
 
-// `bvhlab summary FILE [--markdown]`: FILE is a results.json of `run`/`merge`, or one
-// result object as `build --json` and `eval --json` write it.
-int cmd_summary(const std::string& path, bool markdown = false);
+enum class SummaryFormat { text, markdown, csv };
+
+// `bvhlab summary FILE [--markdown | --csv]`: FILE is a results.json of `run`/`merge`,
+// or one result object as `build --json` and `eval --json` write it. csv: the results
+// flattened as results.csv holds them (results_csv.hpp), one row per result.
+int cmd_summary(const std::string& path, SummaryFormat format = SummaryFormat::text);
 
 }  // namespace bvhlab

@@ -2,7 +2,8 @@
 # Installs whatever is missing of bvhlab's Debian packages; silent when all are there.
 set -euo pipefail
 packages=(build-essential cmake pkg-config git libcgal-dev libembree-dev libopenmesh-dev libtbb-dev
-          nlohmann-json3-dev catch2 libcli11-dev libcgal-demo python3-matplotlib python3-jsonschema)
+          nlohmann-json3-dev catch2 libcli11-dev libcgal-demo python3-matplotlib python3-jsonschema
+          python3-pandas)                               # tests: results.csv read back with pandas
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
@@ -12,5 +13,11 @@ echo "setup: installing ${missing[*]}" >&2
 sudo=""
 [ "$(id -u)" -ne 0 ] && sudo="sudo"
 export DEBIAN_FRONTEND=noninteractive
-$sudo apt-get update -qq >/dev/null
-$sudo apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+# apt's chatter (debconf notes included) goes to a log, shown only when it fails.
+log=$(mktemp)
+trap 'rm -f "$log"' EXIT
+if ! { $sudo apt-get update -qq && $sudo apt-get install -y -qq --no-install-recommends "${missing[@]}"; } >"$log" 2>&1; then
+  cat "$log" >&2
+  echo "setup: apt-get failed" >&2
+  exit 1
+fi

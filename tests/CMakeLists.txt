@@ -14,3 +14,10 @@ add_executable(bvhlab_library_example ${CMAKE_SOURCE_DIR}/docs/examples/build_an
 target_link_libraries(bvhlab_library_example PRIVATE bvhlab_experiments)
 add_test(NAME "docs/library.md example builds, checks and measures trees" COMMAND bvhlab_library_example cgal:bunny00)
 set_tests_properties("docs/library.md example builds, checks and measures trees" PROPERTIES TIMEOUT 300)
+
+# results.csv read back with pandas (Debian's, through /usr/bin/python3) equals
+# results.json value for value; fails, not skips, where pandas is missing.
+add_test(NAME "results.csv read with pandas equals results.json"
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_results_csv.py $<TARGET_FILE:bvhlab>
+                 ${CMAKE_CURRENT_BINARY_DIR}/scratch_results_csv)
+set_tests_properties("results.csv read with pandas equals results.json" PROPERTIES TIMEOUT 300)

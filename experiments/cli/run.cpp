@@ -1,4 +1,4 @@
-// `bvhlab run EXPERIMENT --out DIR`: a sweep; resumable; writes DIR/results.json.
+// `bvhlab run EXPERIMENT --out DIR`: a sweep; resumable; writes DIR/results.json and results.csv.
 #include <memory>
 
 #include "experiments/cli/common.hpp"
@@ -7,7 +7,7 @@
 namespace bvhlab::cli {
 
 void add_run(Commands& c) {
-  Command& cmd = c.add("run", "run an experiment (a sweep); resumable; writes DIR/results.json");
+  Command& cmd = c.add("run", "run an experiment (a sweep); resumable; writes DIR/results.json and DIR/results.csv");
   struct Opts {
     std::string experiment, shard = "1/1";
     RunnerOptions runner;
