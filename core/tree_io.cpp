@@ -126,7 +126,11 @@ TreeFile decode_tree(const std::string& s, const std::string& name) {
 }
 
 void write_file_atomic(const std::string& path, const std::string& data) {
-  const std::string tmp = path + ".tmp." + std::to_string(::getpid());
+  // Unique per process and machine: shards on several nodes may write into one shared
+  // directory, and two nodes can run processes with the same pid.
+  char host[256] = {};
+  if (::gethostname(host, sizeof host - 1) != 0) host[0] = 0;
+  const std::string tmp = path + ".tmp." + host + "." + std::to_string(::getpid());
   {
     std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
     if (!out) throw InputError(path + ": cannot open for writing");

@@ -1,7 +1,10 @@
 #include "experiments/runner.hpp"
 
+#include <fcntl.h>
+#include <sys/file.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -74,6 +77,31 @@ void write_results(const std::string& dir, const std::string& name, const std::s
   write_json((fs::path(dir) / "results.json").string(), out);
   write_file_atomic((fs::path(dir) / "results.csv").string(), csv);
 }
+
+// An exclusive flock on DIR/.results.lock for as long as it lives. Shards that share an
+// output directory take it around "read every run file, write results.json": the last
+// shard to take it has seen every other shard's run files (each shard writes its own
+// before it asks), so the results.json it leaves covers them all, and no writer's
+// older view can land after a newer one.
+class DirLock {
+ public:
+  explicit DirLock(const std::string& dir) {
+    const std::string path = (fs::path(dir) / ".results.lock").string();
+    fd_ = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    if (fd_ < 0) throw InputError(path + ": cannot open the lock file");
+    while (::flock(fd_, LOCK_EX) != 0)
+      if (errno != EINTR) {
+        ::close(fd_);
+        throw InputError(path + ": cannot lock");
+      }
+  }
+  ~DirLock() { ::close(fd_); }  // closing releases the lock
+  DirLock(const DirLock&) = delete;
+  DirLock& operator=(const DirLock&) = delete;
+
+ private:
+  int fd_ = -1;
+};
 
 }  // namespace
 
@@ -237,11 +265,30 @@ int cmd_run(const std::string& experiment_path, const RunnerOptions& o) {
     measured_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   }
   if (progress) std::cerr << "\r\033[K";
-  write_results(o.out_dir, e.name, std::to_string(o.shard) + "/" + std::to_string(o.shards), e.runs.size(), results);
+  // results.json covers every finished configuration of the experiment in DIR, this
+  // shard's and those that other shards sharing DIR have finished, read from their run
+  // files under the lock (DirLock), in expansion order.
+  const size_t own = results.size();
+  {
+    const DirLock lock(o.out_dir);
+    std::map<size_t, Json> mine_by_index;
+    for (size_t i = 0; i < mine.size(); ++i) mine_by_index[mine[i]->index] = std::move(results[i]);
+    results = Json::array();
+    for (const RunConfig& c : e.runs) {
+      if (auto it = mine_by_index.find(c.index); it != mine_by_index.end()) {
+        results.push_back(std::move(it->second));
+      } else if (auto other = earlier_result((fs::path(o.out_dir) / "runs" / (c.id() + ".json")).string(), c)) {
+        results.push_back(std::move(*other));
+      }
+    }
+    write_results(o.out_dir, e.name, std::to_string(o.shard) + "/" + std::to_string(o.shards), e.runs.size(), results);
+  }
   if (!o.quiet) {
     print_summary(results, std::cout);
-    std::cout << "\n" << results.size() << " results (" << measured << " measured now, " << results.size() - measured
-              << " from earlier runs) in " << (fs::path(o.out_dir) / "results.json").string() << "\n";
+    std::cout << "\n" << results.size() << " results (" << measured << " measured now, " << own - measured
+              << " from earlier runs";
+    if (results.size() > own) std::cout << ", " << results.size() - own << " of other shards";
+    std::cout << ") in " << (fs::path(o.out_dir) / "results.json").string() << "\n";
   }
   if (failed) std::cerr << "bvhlab run: " << failed << " configuration(s) failed; see \"error\"/\"valid\" in the results\n";
   return failed ? 1 : 0;

@@ -2,6 +2,7 @@
 // sweep, resume, shards + merge, schema validation, plots.
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <filesystem>
 #include <functional>
 #include <set>
@@ -660,4 +661,44 @@ TEST_CASE("layouts: one result per layout from one build, the layout block and c
   const Json merged = load(d + "/merged/results.json");
   REQUIRE(merged["results"].size() == 4);
   for (size_t i = 0; i < 4; ++i) CHECK(strip_timing(merged["results"][i]) == strip_timing(all["results"][i]));
+}
+
+TEST_CASE("shards sharing one directory, run at once, leave a results.json of every configuration", "[experiments][shards]") {
+  const std::string d = scratch_dir("exp_shared_dir");
+  const std::string exp = write_file(d, "eight.json", R"({"name": "eight",
+      "scenes": ["proc:random:n=2000", "proc:grid:n=3"], "pipelines": ["median", "lbvh"], "threads": [1, 2],
+      "rays": ["primary"], "primary_width": 8, "runs": 1})");
+  const std::string out = d + "/out";
+  // Both shards at once into one directory: whichever finishes last must not leave a
+  // results.json of its own four configurations alone.
+  const RunningCmd a = start_cmd({"run", exp, "--out", out, "--shard", "1/2", "--quiet"});
+  const RunningCmd b = start_cmd({"run", exp, "--out", out, "--shard", "2/2", "--quiet"});
+  const CmdResult ra = finish_cmd(a), rb = finish_cmd(b);
+  INFO(ra.err << rb.err);
+  REQUIRE(ra.code == 0);
+  REQUIRE(rb.code == 0);
+  size_t run_files = 0;
+  for (const auto& f : fs::directory_iterator(out + "/runs")) {
+    CHECK(f.path().extension() == ".json");  // no temporary file left behind
+    ++run_files;
+  }
+  CHECK(run_files == 8);
+  for (const auto& f : fs::directory_iterator(out)) CHECK(f.path().string().find(".tmp.") == std::string::npos);
+
+  const Json j = load(out + "/results.json");
+  REQUIRE(j["results"].size() == 8);
+  CHECK(j["configurations"] == 8);
+  CHECK(j["complete"] == true);
+  for (size_t i = 0; i < 8; ++i) CHECK(j["results"][i]["experiment"]["index"] == i);  // expansion order
+  const std::string csv = slurp(out + "/results.csv");
+  CHECK(std::count(csv.begin(), csv.end(), '\n') == 9);  // the header and one row per result
+
+  // One shard run again redoes nothing and still writes all eight, saying whose they are.
+  const CmdResult again = run_cmd({"run", exp, "--out", out, "--shard", "2/2"});
+  INFO(again.out);
+  REQUIRE(again.code == 0);
+  CHECK(again.out.find("8 results (0 measured now, 4 from earlier runs, 4 of other shards)") != std::string::npos);
+  const Json j2 = load(out + "/results.json");
+  CHECK(j2["shard"] == "2/2");
+  CHECK(j2["results"] == j["results"]);
 }
