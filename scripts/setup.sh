@@ -3,7 +3,8 @@
 set -euo pipefail
 packages=(build-essential cmake pkg-config git libcgal-dev libembree-dev libopenmesh-dev libtbb-dev
           nlohmann-json3-dev catch2 libcli11-dev libcgal-demo python3-matplotlib python3-jsonschema
-          python3-pandas)                               # tests: results.csv read back with pandas
+          python3-pandas                                # tests: results.csv read back with pandas
+          slurmctld slurmd slurm-client munge)          # tests: scripts/slurm_sweep.sh on a one-node cluster
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -20,4 +20,8 @@ set_tests_properties("docs/library.md example builds, checks and measures trees"
 add_test(NAME "results.csv read with pandas equals results.json"
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_results_csv.py $<TARGET_FILE:bvhlab>
                  ${CMAKE_CURRENT_BINARY_DIR}/scratch_results_csv)
-set_tests_properties("results.csv read with pandas equals results.json" PROPERTIES TIMEOUT 300)
+# scripts/slurm_sweep.sh on a one-node Slurm cluster that the test starts and stops.
+add_test(NAME "slurm_sweep.sh runs a 2-task array on a local Slurm cluster with a requeue and merges it"
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm_sweep_test.sh $<TARGET_FILE:bvhlab> ${CMAKE_SOURCE_DIR})
+set_tests_properties("results.csv read with pandas equals results.json"
+                     "slurm_sweep.sh runs a 2-task array on a local Slurm cluster with a requeue and merges it" PROPERTIES TIMEOUT 300)
