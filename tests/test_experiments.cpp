@@ -8,7 +8,9 @@
 #include <set>
 #include <nlohmann/json.hpp>
 
+#include "core/error.hpp"
 #include "core/executor.hpp"
+#include "experiments/results_csv.hpp"
 #include "tests/cli_helpers.hpp"
 
 using namespace bvhlab::test;
@@ -701,4 +703,25 @@ TEST_CASE("shards sharing one directory, run at once, leave a results.json of ev
   const Json j2 = load(out + "/results.json");
   CHECK(j2["shard"] == "2/2");
   CHECK(j2["results"] == j["results"]);
+}
+
+TEST_CASE("results.csv: the flattening rule and RFC 4180 quoting", "[experiments][csv]") {
+  using OJson = bvhlab::Json;
+  const OJson results = OJson::parse(R"([
+    {"pipeline": "lbvh+treelet:size=5,iterations=1", "build": {"time_ms": {"median": 0.1, "min": 1e-05}, "runs": 3},
+     "scene": {"bounds": {"min": [0.5, 0, 1]}, "note": "say \"hi\"\nthere"}, "valid": true, "empty": {}, "gone": null},
+    {"pipeline": "median", "layout": {"width": 8}, "valid": false, "build": {"runs": 1}}
+  ])");
+  const bvhlab::FlatTable t = bvhlab::flatten_results(results);
+  // Depth first in the JSON's order, then the second result's new columns.
+  CHECK(t.columns == std::vector<std::string>{"pipeline", "build.time_ms.median", "build.time_ms.min", "build.runs",
+                                              "scene.bounds.min", "scene.note", "valid", "gone", "layout.width"});
+  REQUIRE(t.rows.size() == 2);
+  CHECK(t.rows[0][4] == "[0.5,0,1]");   // an array: its compact JSON text
+  CHECK(t.rows[1][1].is_null());        // absent: an empty cell
+  CHECK(bvhlab::to_csv(t) ==
+        "pipeline,build.time_ms.median,build.time_ms.min,build.runs,scene.bounds.min,scene.note,valid,gone,layout.width\n"
+        "\"lbvh+treelet:size=5,iterations=1\",0.1,1e-05,3,\"[0.5,0,1]\",\"say \"\"hi\"\"\nthere\",true,,\n"
+        "median,,,1,,,false,,8\n");
+  CHECK_THROWS_AS(bvhlab::flatten_results(OJson::parse(R"([{"a.b": 1, "a": {"b": 2}}])")), bvhlab::InputError);
 }
