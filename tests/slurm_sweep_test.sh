@@ -24,6 +24,8 @@ python=/usr/bin/python3
 tmp=$(mktemp -d /tmp/bvhlab_slurm_test.XXXXXX)
 pids=()     # daemons started here, in start order
 sweep_pid=""
+# Nothing of an outer cluster (a CI job that itself runs under Slurm) reaches this one.
+for v in $(compgen -e | grep -E '^(SLURM|SBATCH|SQUEUE|SINFO|SCONTROL|SCANCEL)_' || true); do unset "$v"; done
 export SLURM_CONF="$tmp/slurm.conf"
 
 cleanup() {
