@@ -14,3 +14,14 @@ add_executable(bvhlab_library_example ${CMAKE_SOURCE_DIR}/docs/examples/build_an
 target_link_libraries(bvhlab_library_example PRIVATE bvhlab_experiments)
 add_test(NAME "docs/library.md example builds, checks and measures trees" COMMAND bvhlab_library_example cgal:bunny00)
 set_tests_properties("docs/library.md example builds, checks and measures trees" PROPERTIES TIMEOUT 300)
+
+# results.csv read back with pandas (Debian's, through /usr/bin/python3) equals
+# results.json value for value; fails, not skips, where pandas is missing.
+add_test(NAME "results.csv read with pandas equals results.json"
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_results_csv.py $<TARGET_FILE:bvhlab>
+                 ${CMAKE_CURRENT_BINARY_DIR}/scratch_results_csv)
+# scripts/slurm_sweep.sh on a one-node Slurm cluster that the test starts and stops.
+add_test(NAME "slurm_sweep.sh runs a 2-task array on a local Slurm cluster with a requeue and merges it"
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm_sweep_test.sh $<TARGET_FILE:bvhlab> ${CMAKE_SOURCE_DIR})
+set_tests_properties("results.csv read with pandas equals results.json"
+                     "slurm_sweep.sh runs a 2-task array on a local Slurm cluster with a requeue and merges it" PROPERTIES TIMEOUT 300)
