@@ -696,7 +696,8 @@ BVHLAB_REGISTER(builder_entry<SbvhConfig>(
         return build_sbvh(in, cfg, ctx.exec);
       }
       return build_sbvh(ctx.input, cfg, ctx.exec);
-    }));
+    },
+    {.slow = true}));
 
 }  // namespace
 }  // namespace bvhlab
