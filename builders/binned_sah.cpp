@@ -91,62 +91,17 @@ class BinnedSplitter {
     BinSet bins;  // ~28 KB of stack, not initialised: bin() clears the `nb` it uses
     bin(node, map, bins);
 
-    // Right-to-left areas and counts, then a left-to-right sweep over the boundaries.
-    double right_area[kMaxBins];
-    uint32_t right_count[kMaxBins];
-    double best_cost = std::numeric_limits<double>::infinity();
-    int best_axis = -1;
-    uint32_t best_bin = 0;
     const double area = node.bounds.area();
-    for (int a = 0; a < 3; ++a) {
-      if (!map.axis_ok[a]) continue;
-      // Only boundaries right after a non-empty bin are evaluated: one after an empty
-      // bin splits the same sets as the boundary before it, and the strict < below
-      // keeps the first of equal costs, so skipping them changes nothing but the time
-      // (most bins of a small node are empty).
-      const uint32_t* count = bins.count[a];
-      Box4 box = Box4::empty();
-      uint32_t cnt = 0;
-      for (uint32_t b = nb - 1; b >= 1; --b) {
-        if (count[b] != 0) {
-          box.extend(bins.box[a][b]);
-          cnt += count[b];
-        }
-        if (count[b - 1] != 0 && cnt != 0) right_area[b] = area_of(box);
-        right_count[b] = cnt;
-      }
-      box = Box4::empty();
-      cnt = 0;
-      for (uint32_t b = 1; b < nb; ++b) {
-        if (count[b - 1] == 0) continue;
-        box.extend(bins.box[a][b - 1]);
-        cnt += count[b - 1];
-        if (right_count[b] == 0) break;
-        const double cost = detail::sah_split_cost(common_, area, area_of(box), cnt, right_area[b], right_count[b]);
-        if (cost < best_cost) {
-          best_cost = cost;
-          best_axis = a;
-          best_bin = b;
-        }
-      }
-    }
-    if (best_axis < 0) {  // cannot happen with an axis of extent, but stay total
+    const detail::ObjectSplit os = detail::best_object_split(bins, map, nb, area, common_);
+    if (os.axis < 0) {  // cannot happen with an axis of extent, but stay total
       if (n <= common_.max_leaf_size) return false;
       split_middle(node, left, right);
       return true;
     }
-    if (detail::sah_make_leaf(common_, n, true, detail::sah_leaf_cost(common_, area, n), best_cost)) return false;
-
-    Box4 lbox = Box4::empty(), rbox = Box4::empty();
-    uint32_t nl = 0;
-    for (uint32_t b = 0; b < nb; ++b) {
-      if (b < best_bin) {
-        lbox.extend(bins.box[best_axis][b]);
-        nl += bins.count[best_axis][b];
-      } else {
-        rbox.extend(bins.box[best_axis][b]);
-      }
-    }
+    if (detail::sah_make_leaf(common_, n, true, detail::sah_leaf_cost(common_, area, n), os.cost)) return false;
+    const int best_axis = os.axis;
+    const uint32_t best_bin = os.bin, nl = os.nl;
+    const Box4 lbox = os.lbox, rbox = os.rbox;
     Aabb lcb, rcb;
     if (n >= kParallelBinMin) {
       const uint32_t mid = parallel_partition(node, map, best_axis, static_cast<int32_t>(best_bin), lcb, rcb);

@@ -140,14 +140,6 @@ bool piece_box(const ClipPolygon& piece, const PrimRef& r, int axis, float lo_a,
   return piece.n > 0 && out.lo[0] <= out.hi[0] && out.lo[1] <= out.hi[1] && out.lo[2] <= out.hi[2];
 }
 
-struct ObjectSplit {
-  double cost = std::numeric_limits<double>::infinity();
-  int axis = -1;
-  uint32_t bin = 0;
-  Box4 lbox = Box4::empty(), rbox = Box4::empty();
-  uint32_t nl = 0;
-};
-
 struct SpatialSplit {
   double cost = std::numeric_limits<double>::infinity();
   int axis = -1;
@@ -275,47 +267,7 @@ class SbvhSplitter {
       });
       for (uint32_t c = 0; c < chunks_of(n); ++c) bins.merge(part[c], nb);
     }
-    ObjectSplit best;
-    double right_area[kMaxBins];
-    uint32_t right_count[kMaxBins];
-    for (int a = 0; a < 3; ++a) {
-      if (!map.axis_ok[a]) continue;
-      const uint32_t* count = bins.count[a];
-      Box4 box = Box4::empty();
-      uint32_t cnt = 0;
-      for (uint32_t b = nb - 1; b >= 1; --b) {
-        if (count[b] != 0) {
-          box.extend(bins.box[a][b]);
-          cnt += count[b];
-        }
-        if (count[b - 1] != 0 && cnt != 0) right_area[b] = area_of(box);
-        right_count[b] = cnt;
-      }
-      box = Box4::empty();
-      cnt = 0;
-      for (uint32_t b = 1; b < nb; ++b) {
-        if (count[b - 1] == 0) continue;
-        box.extend(bins.box[a][b - 1]);
-        cnt += count[b - 1];
-        if (right_count[b] == 0) break;
-        const double cost = detail::sah_split_cost(common_, area, area_of(box), cnt, right_area[b], right_count[b]);
-        if (cost < best.cost) {
-          best.cost = cost;
-          best.axis = a;
-          best.bin = b;
-        }
-      }
-    }
-    if (best.axis < 0) return best;
-    for (uint32_t b = 0; b < nb; ++b) {
-      if (b < best.bin) {
-        best.lbox.extend(bins.box[best.axis][b]);
-        best.nl += bins.count[best.axis][b];
-      } else {
-        best.rbox.extend(bins.box[best.axis][b]);
-      }
-    }
-    return best;
+    return best_object_split(bins, map, nb, area, common_);
   }
 
   const Triangle& triangle(const PrimRef& r) const { return scene_.triangles[in_.ids[r.id]]; }

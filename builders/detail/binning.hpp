@@ -15,6 +15,7 @@
 #include <emmintrin.h>
 #endif
 
+#include "builders/detail/sah_split.hpp"
 #include "core/geometry.hpp"
 
 namespace bvhlab::detail {
@@ -179,6 +180,65 @@ inline double area_of(const Box4& b) {
   store4(l, b.lo);
   store4(h, b.hi);
   return surface_area(double(h[0]) - l[0], double(h[1]) - l[1], double(h[2]) - l[2]);
+}
+
+// The best SAH boundary of `bins` (the first `nb` of each usable axis of `map`): areas
+// and counts right to left, then a sweep left to right. Only boundaries right after a
+// non-empty bin are evaluated: one after an empty bin splits the same sets as the
+// boundary before it, and the strict < keeps the first of equal costs, so skipping
+// them changes nothing but the time (most bins of a small node are empty). With the
+// winner, the children's boxes and the left count; axis -1 when no boundary splits.
+struct ObjectSplit {
+  double cost = std::numeric_limits<double>::infinity();
+  int axis = -1;
+  uint32_t bin = 0;
+  Box4 lbox = Box4::empty(), rbox = Box4::empty();
+  uint32_t nl = 0;
+};
+
+inline ObjectSplit best_object_split(const BinSet& bins, const BinMap& map, uint32_t nb, double area,
+                                     const CommonConfig& common) {
+  ObjectSplit best;
+  double right_area[kMaxBinCount];
+  uint32_t right_count[kMaxBinCount];
+  for (int a = 0; a < 3; ++a) {
+    if (!map.axis_ok[a]) continue;
+    const uint32_t* count = bins.count[a];
+    Box4 box = Box4::empty();
+    uint32_t cnt = 0;
+    for (uint32_t b = nb - 1; b >= 1; --b) {
+      if (count[b] != 0) {
+        box.extend(bins.box[a][b]);
+        cnt += count[b];
+      }
+      if (count[b - 1] != 0 && cnt != 0) right_area[b] = area_of(box);
+      right_count[b] = cnt;
+    }
+    box = Box4::empty();
+    cnt = 0;
+    for (uint32_t b = 1; b < nb; ++b) {
+      if (count[b - 1] == 0) continue;
+      box.extend(bins.box[a][b - 1]);
+      cnt += count[b - 1];
+      if (right_count[b] == 0) break;
+      const double cost = sah_split_cost(common, area, area_of(box), cnt, right_area[b], right_count[b]);
+      if (cost < best.cost) {
+        best.cost = cost;
+        best.axis = a;
+        best.bin = b;
+      }
+    }
+  }
+  if (best.axis < 0) return best;
+  for (uint32_t b = 0; b < nb; ++b) {
+    if (b < best.bin) {
+      best.lbox.extend(bins.box[best.axis][b]);
+      best.nl += bins.count[best.axis][b];
+    } else {
+      best.rbox.extend(bins.box[best.axis][b]);
+    }
+  }
+  return best;
 }
 
 }  // namespace bvhlab::detail
