@@ -171,6 +171,7 @@ EvalResult evaluate(const Scene& scene, const Tree& tree, const std::vector<std:
     r.time_ms = r.time_single.median_ms;
     r.mrays_per_s = mrays(r.count, r.time_single.median_ms);
     r.mrays_per_s_all_threads = mrays(r.count, r.time_all_threads.median_ms);
+    if (opt.keep_counts) r.counters = std::move(counters);
     res.rays.push_back(std::move(r));
   }
 

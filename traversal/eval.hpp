@@ -49,6 +49,9 @@ struct EvalOptions {
   uint32_t timing_repeats = 5;   // >= 1
   uint32_t embree_build_runs = 3;  // 0: no build timing (the caller timed the builds)
   uint32_t brute_force_max = kBruteForceMaxTriangles;
+  // Keep every ray's counters in RaySetEval::counters (heatmaps, the Python module);
+  // off by default, as a set of a million rays holds 12 MB of them.
+  bool keep_counts = false;
 };
 
 struct CountSummary {
@@ -83,6 +86,9 @@ struct RaySetEval {
   Timing time_single, time_all_threads;
   double mrays_per_s = 0.0;                  // single thread
   double mrays_per_s_all_threads = 0.0;
+  // Per ray, in ray order (primary: row-major from the top-left pixel), when
+  // EvalOptions::keep_counts; else empty.
+  std::vector<RayCounters> counters;
 };
 
 struct EmbreeSetEval {
