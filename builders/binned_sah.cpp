@@ -159,30 +159,8 @@ class BinnedSplitter {
     for (uint32_t c = 0; c < chunks; ++c) out.merge(partial[c], nb);
   }
 
-  // In place, two-sided (Hoare); centroid boxes of both sides come out of the same pass.
   uint32_t partition(const Item& node, const BinMap& map, int axis, int32_t split_bin, Aabb& lcb, Aabb& rcb) const {
-    Box4 lc = Box4::empty(), rc = Box4::empty();
-    auto goes_left = [&](const PrimRef& p, F4& c) {
-      c = centroid4(p);
-      return map.left_of(c, axis, split_bin);
-    };
-    uint32_t l = node.begin, r = node.end;
-    F4 c;
-    for (;;) {
-      while (l < r && goes_left(prims_[l], c)) {
-        lc.extend(c, c);
-        ++l;
-      }
-      while (l < r && !goes_left(prims_[r - 1], c)) {
-        rc.extend(c, c);
-        --r;
-      }
-      if (l >= r) break;
-      std::swap(prims_[l], prims_[r - 1]);
-    }
-    lcb = lc.aabb();
-    rcb = rc.aabb();
-    return l;
+    return partition_in_place(prims_, node.begin, node.end, map, axis, split_bin, lcb, rcb);
   }
 
   // Stable and out of place, for big nodes: every chunk of kBinChunk primitives counts

@@ -520,33 +520,16 @@ class SbvhSplitter {
   // In place, two-sided, as binned_sah; then the right side moves up past the left
   // child's share of the spare room.
   void split_object(const Item& node, const BinMap& map, const ObjectSplit& os, Item& left, Item& right) const {
-    Box4 lc = Box4::empty(), rc = Box4::empty();
-    auto goes_left = [&](const PrimRef& p, F4& c) {
-      c = centroid4(p);
-      return map.left_of(c, os.axis, int32_t(os.bin));
-    };
-    uint32_t l = node.begin, r = node.end;
-    F4 c;
-    for (;;) {
-      while (l < r && goes_left(refs_[l], c)) {
-        lc.extend(c, c);
-        ++l;
-      }
-      while (l < r && !goes_left(refs_[r - 1], c)) {
-        rc.extend(c, c);
-        --r;
-      }
-      if (l >= r) break;
-      std::swap(refs_[l], refs_[r - 1]);
-    }
+    Aabb lcb, rcb;
+    const uint32_t l = partition_in_place(refs_, node.begin, node.end, map, os.axis, int32_t(os.bin), lcb, rcb);
     const uint32_t nl = l - node.begin, nr = node.end - l;
     BVHLAB_CHECK_EQ(nl, os.nl);
     place(node, nl, nr, left, right);
     if (right.begin != l) std::memmove(refs_ + right.begin, refs_ + l, size_t(nr) * sizeof(PrimRef));
     left.bounds = os.lbox.aabb();
     right.bounds = os.rbox.aabb();
-    left.cbounds = lc.aabb();
-    right.cbounds = rc.aabb();
+    left.cbounds = lcb;
+    right.cbounds = rcb;
   }
 
   // Every centroid in one point and no spatial split: halves, for the leaf size.

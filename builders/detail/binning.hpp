@@ -141,6 +141,36 @@ struct BinMap {
   }
 };
 
+// Two-sided in-place partition (Hoare) of prims[begin, end) by map.left_of; the
+// centroid boxes of both sides come out of the same pass. Returns the first index of
+// the right side. binned_sah's serial nodes and sbvh's object splits both go through it,
+// so the two builders order their references alike.
+inline uint32_t partition_in_place(PrimRef* prims, uint32_t begin, uint32_t end, const BinMap& map, int axis,
+                                   int32_t split_bin, Aabb& lcb, Aabb& rcb) {
+  Box4 lc = Box4::empty(), rc = Box4::empty();
+  auto goes_left = [&](const PrimRef& p, F4& c) {
+    c = centroid4(p);
+    return map.left_of(c, axis, split_bin);
+  };
+  uint32_t l = begin, r = end;
+  F4 c;
+  for (;;) {
+    while (l < r && goes_left(prims[l], c)) {
+      lc.extend(c, c);
+      ++l;
+    }
+    while (l < r && !goes_left(prims[r - 1], c)) {
+      rc.extend(c, c);
+      --r;
+    }
+    if (l >= r) break;
+    std::swap(prims[l], prims[r - 1]);
+  }
+  lcb = lc.aabb();
+  rcb = rc.aabb();
+  return l;
+}
+
 struct BinSet {
   Box4 box[3][kMaxBinCount];
   uint32_t count[3][kMaxBinCount];
