@@ -117,36 +117,11 @@ class LbvhBuilder {
     const uint32_t n = in_.size();
     const detail::MortonGrid grid =
         grid_ ? *grid_ : detail::MortonGrid(detail::centroid_bounds(in_.centroids), cfg_.bits);
-    Buffer<uint64_t> codes = uninitialized<uint64_t>(n);
+    codes_ = uninitialized<uint64_t>(n);
     order_ = uninitialized<uint32_t>(n);
     leaf_box_ = uninitialized<PodBox>(n);
-    auto gather = [&](uint32_t k) { leaf_box_[k] = PodBox::of(in_.bounds[order_[k]]); };
-    if (cfg_.bits == detail::MortonBits::k30) {
-      // Code and index fit one word: sort 8-byte keys only, on the code bits.
-      par::for_range<uint32_t>(0, n, par::kGrainElements, [&](const par::Range<uint32_t>& r) {
-        for (uint32_t i = r.begin(); i != r.end(); ++i) codes[i] = (grid.code(in_.centroids[i]) << 32) | i;
-      });
-      Buffer<uint64_t> scratch = uninitialized<uint64_t>(n);
-      const uint64_t* sorted = detail::radix_sort(codes.get(), scratch.get(), n, 32, 62);
-      par::for_range<uint32_t>(0, n, par::kGrainElements, [&](const par::Range<uint32_t>& r) {
-        for (uint32_t k = r.begin(); k != r.end(); ++k) {
-          const uint64_t c = sorted[k];
-          order_[k] = uint32_t(c);
-          codes[k] = c >> 32;
-          gather(k);
-        }
-      });
-    } else {
-      detail::morton_codes(in_.centroids, grid, codes.get());
-      par::for_range<uint32_t>(0, n, par::kGrainElements, [&](const par::Range<uint32_t>& r) {
-        for (uint32_t i = r.begin(); i != r.end(); ++i) order_[i] = i;
-      });
-      detail::radix_sort(codes.get(), order_.get(), n, 0, 63);
-      par::for_range<uint32_t>(0, n, par::kGrainElements, [&](const par::Range<uint32_t>& r) {
-        for (uint32_t k = r.begin(); k != r.end(); ++k) gather(k);
-      });
-    }
-    codes_ = std::move(codes);
+    detail::sort_by_morton(in_.centroids, grid, cfg_.bits, order_.get(), codes_.get(),
+                           [&](uint32_t k) { leaf_box_[k] = PodBox::of(in_.bounds[order_[k]]); });
   }
 
   // The gap g (left = [a, g], right = [g+1, b]) where the highest differing bit of

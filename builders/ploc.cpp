@@ -278,33 +278,10 @@ class PlocBuilder {
     order_ = detail::huge_buffer<uint32_t>(n_);
     leaf_box_ = detail::huge_buffer<PodBox>(n_);
     ids_[0] = detail::huge_buffer<uint32_t>(n_);
-    auto gather = [&](uint32_t k) {
+    detail::sort_by_morton(in_.centroids, grid, cfg_.bits, order_.get(), codes.get(), [&](uint32_t k) {
       leaf_box_[k] = PodBox::of(in_.bounds[order_[k]]);
       ids_[0][k] = k;
-    };
-    if (cfg_.bits == detail::MortonBits::k30) {
-      // Code and index in one word: an 8-byte key sorted on the code bits alone.
-      par::for_range<uint32_t>(0, n_, par::kGrainElements, [&](const par::Range<uint32_t>& r) {
-        for (uint32_t i = r.begin(); i != r.end(); ++i) codes[i] = (grid.code(in_.centroids[i]) << 32) | i;
-      });
-      Buffer<uint64_t> scratch = detail::huge_buffer<uint64_t>(n_);
-      const uint64_t* sorted = detail::radix_sort(codes.get(), scratch.get(), n_, 32, 62);
-      par::for_range<uint32_t>(0, n_, par::kGrainElements, [&](const par::Range<uint32_t>& r) {
-        for (uint32_t k = r.begin(); k != r.end(); ++k) {
-          order_[k] = uint32_t(sorted[k]);
-          gather(k);
-        }
-      });
-    } else {
-      detail::morton_codes(in_.centroids, grid, codes.get());
-      par::for_range<uint32_t>(0, n_, par::kGrainElements, [&](const par::Range<uint32_t>& r) {
-        for (uint32_t i = r.begin(); i != r.end(); ++i) order_[i] = i;
-      });
-      detail::radix_sort(codes.get(), order_.get(), n_, 0, 63);
-      par::for_range<uint32_t>(0, n_, par::kGrainElements, [&](const par::Range<uint32_t>& r) {
-        for (uint32_t k = r.begin(); k != r.end(); ++k) gather(k);
-      });
-    }
+    });
   }
 
   // Node ids: 0..n-1 the sorted primitives (leaves), n..2n-2 the merged clusters in

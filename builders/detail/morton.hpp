@@ -8,7 +8,10 @@
 #include <cstdint>
 #include <vector>
 
+#include "builders/detail/huge_pages.hpp"
+#include "builders/detail/radix_sort.hpp"
 #include "core/geometry.hpp"
+#include "core/parallel.hpp"
 
 namespace bvhlab::detail {
 
@@ -48,5 +51,41 @@ Aabb centroid_bounds(const std::vector<Vec3>& centroids);
 
 // codes[i] = Morton code of centroids[i], in parallel; `codes` holds centroids.size().
 void morton_codes(const std::vector<Vec3>& centroids, const MortonGrid& grid, uint64_t* codes);
+
+// Primitives in Morton order, for lbvh and ploc: order[k] is the input index of the
+// k-th primitive in code order (equal codes by input index) and codes[k] its code;
+// both hold centroids.size(). gather(k) is called once per k, in parallel, as soon as
+// order[k] is known, so the caller gathers its per-primitive data (boxes) into sorted
+// order in the same pass instead of another one over memory.
+template <class Gather>
+void sort_by_morton(const std::vector<Vec3>& centroids, const MortonGrid& grid, MortonBits bits, uint32_t* order,
+                    uint64_t* codes, Gather&& gather) {
+  const uint32_t n = static_cast<uint32_t>(centroids.size());
+  if (bits == MortonBits::k30) {
+    // Code and index fit one word: sort 8-byte keys only, on the code bits.
+    par::for_range<uint32_t>(0, n, par::kGrainElements, [&](const par::Range<uint32_t>& r) {
+      for (uint32_t i = r.begin(); i != r.end(); ++i) codes[i] = (grid.code(centroids[i]) << 32) | i;
+    });
+    HugeBuffer<uint64_t> scratch = huge_buffer<uint64_t>(n);
+    const uint64_t* sorted = radix_sort(codes, scratch.get(), n, 32, 62);
+    par::for_range<uint32_t>(0, n, par::kGrainElements, [&](const par::Range<uint32_t>& r) {
+      for (uint32_t k = r.begin(); k != r.end(); ++k) {
+        const uint64_t c = sorted[k];
+        order[k] = uint32_t(c);
+        codes[k] = c >> 32;
+        gather(k);
+      }
+    });
+  } else {
+    morton_codes(centroids, grid, codes);
+    par::for_range<uint32_t>(0, n, par::kGrainElements, [&](const par::Range<uint32_t>& r) {
+      for (uint32_t i = r.begin(); i != r.end(); ++i) order[i] = i;
+    });
+    radix_sort(codes, order, n, 0, 63);
+    par::for_range<uint32_t>(0, n, par::kGrainElements, [&](const par::Range<uint32_t>& r) {
+      for (uint32_t k = r.begin(); k != r.end(); ++k) gather(k);
+    });
+  }
+}
 
 }  // namespace bvhlab::detail
