@@ -666,16 +666,20 @@ TEST_CASE("every registered builder, alone and with each pass: traversal equals 
     const Scene s = load_scene(name, true);  // a scene that fails to load fails the test
     const BuildInput in = make_build_input(s);
     const auto sets = make_ray_sets(s, ray_set_names(), opt);
+    // The answers depend on the scene and rays alone: brute force once, not per pipeline.
+    std::vector<std::vector<Hit>> truth;
+    for (const RaySet& set : sets) truth.push_back(brute_force(s, set.rays, set.query, exec));
     for (const std::string& b : builders) {
       INFO(name << " / " << b);
       const Tree t = Pipeline::parse(b).run(s, in, exec);
       REQUIRE(check_tree(t, s).empty());
       const Traverser trav(t, s);
-      for (const RaySet& set : sets) {
+      for (size_t k = 0; k < sets.size(); ++k) {
+        const RaySet& set = sets[k];
         std::vector<Hit> hits(set.rays.size());
         std::vector<RayCounters> cnt(set.rays.size());
         trav.trace_counted(set.rays, set.query, hits, cnt, exec);
-        const Agreement a = compare_hits(hits, brute_force(s, set.rays, set.query, exec), set.query, "brute_force");
+        const Agreement a = compare_hits(hits, truth[k], set.query, "brute_force");
         INFO(set.name << ": " << a.disagreements.size() << " disagreements");
         CHECK(a.fraction == 1.0);
       }
