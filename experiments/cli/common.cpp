@@ -36,7 +36,7 @@ void Commands::add_with_flag(const std::string& name, const std::string& help, c
   cmd.run = [set, run = std::move(run)] { return run(*set); };
 }
 
-void Commands::add_inputs_to_dir(const std::string& name, const std::string& help, const std::string& input_name,
+CLI::App* Commands::add_inputs_to_dir(const std::string& name, const std::string& help, const std::string& input_name,
                                  const std::string& input_help,
                                  std::function<int(const std::vector<std::string>&, const std::string&)> run) {
   Command& cmd = add(name, help);
@@ -51,6 +51,7 @@ void Commands::add_inputs_to_dir(const std::string& name, const std::string& hel
     check_output_dir(p->out, "--out");
     return run(p->inputs, p->out);
   };
+  return cmd.app;
 }
 
 void add_threads(CLI::App* app, unsigned& threads, const std::string& what) {

@@ -31,7 +31,8 @@ class Commands {
                      const std::string& flag_help, std::function<int(bool)> run);
   // A complete command reading the required arguments INPUT... (named `input_name`) and
   // writing into the required directory --out, checked before any work: run(inputs, out).
-  void add_inputs_to_dir(const std::string& name, const std::string& help, const std::string& input_name,
+  // Returns the command's app, for options of its own.
+  CLI::App* add_inputs_to_dir(const std::string& name, const std::string& help, const std::string& input_name,
                          const std::string& input_help,
                          std::function<int(const std::vector<std::string>&, const std::string&)> run);
   CLI::App& root() { return root_; }

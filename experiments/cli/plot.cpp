@@ -1,36 +1,32 @@
 // `bvhlab plot FILE... --out DIR`: charts through experiments/plot.py, of one or more
-// results.json, build/eval --json results or advise --json files, charted together.
-#include <spawn.h>
-#include <sys/wait.h>
+// results.json, build/eval --json results or advise --json files, charted together, and
+// of the heatmaps `bvhlab eval --heatmap` writes (side by side, and their differences).
 #include <unistd.h>
 
 #include <cerrno>
-#include <cstdlib>
 #include <cstring>
 #include <filesystem>
+#include <memory>
 
 #include "builders/builder.hpp"
 #include "core/error.hpp"
 #include "experiments/cli/common.hpp"
 #include "experiments/commands.hpp"
+#include "experiments/plot_script.hpp"
 #include "experiments/report.hpp"
-
-extern char** environ;
 
 namespace bvhlab::cli {
 namespace {
 
-// Runs the script (BVHLAB_PLOT_SCRIPT overrides it) with BVHLAB_PYTHON or
-// /usr/bin/python3; the script prints its own one-line error and exits 2 on bad input.
-int run_plot_script(const std::vector<std::string>& inputs, const std::string& out_dir) {
+struct PlotOptions {
+  bool log = false;
+  std::string diff;
+};
+
+int plot(const std::vector<std::string>& inputs, const std::string& out_dir, const PlotOptions& o) {
   namespace fs = std::filesystem;
   for (const std::string& in : inputs)
     if (!fs::exists(in)) throw InputError(in + ": no such file");
-  std::string script = BVHLAB_SOURCE_DIR "/experiments/plot.py";
-  if (const char* s = std::getenv("BVHLAB_PLOT_SCRIPT")) script = s;
-  if (!fs::exists(script)) throw InputError(script + ": plot script not found (set BVHLAB_PLOT_SCRIPT)");
-  std::string python = "/usr/bin/python3";
-  if (const char* p = std::getenv("BVHLAB_PYTHON")) python = p;
   // The stages' properties, from the one registry, so the script tests no names.
   char registry[] = "/tmp/bvhlab-registry-XXXXXX";
   const int fd = ::mkstemp(registry);
@@ -43,28 +39,27 @@ int run_plot_script(const std::vector<std::string>& inputs, const std::string& o
     ~Remove() { ::unlink(path); }
   } remove{registry};
   if (!written) throw InputError(std::string("cannot write ") + registry);
-  std::vector<std::string> args = {python, script};
-  args.insert(args.end(), inputs.begin(), inputs.end());
+  std::vector<std::string> args = inputs;
   args.insert(args.end(), {"--out", out_dir, "--machine", cpu_name(), "--registry", registry});
-  std::vector<char*> argv;
-  for (auto& a : args) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  pid_t pid;
-  if (posix_spawn(&pid, python.c_str(), nullptr, nullptr, argv.data(), environ) != 0)
-    throw InputError(python + ": cannot start (is python3-matplotlib installed? run scripts/setup.sh)");
-  int status = 0;
-  waitpid(pid, &status, 0);
-  if (!WIFEXITED(status)) throw RunFailed("plot script was killed");
-  return WEXITSTATUS(status);
+  if (o.log) args.push_back("--log");
+  if (!o.diff.empty()) args.insert(args.end(), {"--diff", o.diff});
+  return run_plot_script(args);
 }
 
 }  // namespace
 
 void add_plot(Commands& c) {
-  c.add_inputs_to_dir("plot", "charts (PNG and SVG) of results.json files, build/eval --json results or an advise --json file",
-                      "FILE",
-                      "DIR/results.json, results of build/eval --json, or advise --json output; several are charted together",
-                      run_plot_script);
+  auto o = std::make_shared<PlotOptions>();
+  CLI::App* a = c.add_inputs_to_dir(
+      "plot", "charts (PNG and SVG) of results.json files, build/eval --json results, an advise --json file or heatmaps",
+      "FILE",
+      "DIR/results.json, results of build/eval --json, advise --json output, or heatmaps of eval --heatmap (a "
+      "directory, .npy or .json files); several are charted together",
+      [o](const std::vector<std::string>& inputs, const std::string& out) { return plot(inputs, out, *o); });
+  a->add_flag("--log", o->log, "heatmaps on a log colour scale (the difference image stays linear)");
+  a->add_option("--diff", o->diff,
+                "A,B: also draw heatmap A minus heatmap B (names as in the side-by-side figure: the tree file's stem "
+                "or the pipeline)");
 }
 
 }  // namespace bvhlab::cli
