@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <filesystem>
 #include <iomanip>
 #include <iostream>
 #include <sstream>
@@ -257,6 +258,7 @@ void add_evaluation(Json& j, const Scene& scene, const Tree& tree, const EvalSpe
   eo.threads = threads;
   eo.embree_native = spec.embree_native;
   if (j.contains("embree_native")) eo.embree_build_runs = 0;  // measure() timed them
+  eo.keep_counts = !spec.heatmap.dir.empty();
   const EvalResult r = evaluate(scene, tree, spec.rays, eo, lt.tracer.get());
 
   Json rays = Json::object(), debug = Json::object();
@@ -280,6 +282,11 @@ void add_evaluation(Json& j, const Scene& scene, const Tree& tree, const EvalSpe
                 << scene.name << listed << "\n";
   j["rays"] = std::move(rays);
   add_embree_native(j, r);
+  if (eo.keep_counts) {
+    const auto p = std::find_if(r.rays.begin(), r.rays.end(), [](const RaySetEval& s) { return s.name == "primary"; });
+    if (p == r.rays.end()) throw InternalError("add_evaluation: heatmaps asked without the primary rays");
+    write_heatmaps(spec.heatmap, j, spec.layout, p->counters);
+  }
   if (!spec.debug_out.empty()) write_json(spec.debug_out, Json{{"scene", scene.name}, {"disagreements", debug}});
   if (disagreeing_exact) j["valid_hits"] = false;
   if (disagreeing)
@@ -447,7 +454,14 @@ int cmd_build(const BuildOptions& o) {
 namespace bvhlab {
 
 int cmd_eval(const EvalCliOptions& o) {
-  const std::vector<std::string> sets = split_list(o.rays);
+  std::vector<std::string> sets = split_list(o.rays);
+  // A heatmap is of the primary rays; asking for one asks for them (the result then
+  // reports them too, so the heatmap's sums can be checked against its means).
+  const bool heatmap = !o.heatmap_dir.empty();
+  if (heatmap && std::find(sets.begin(), sets.end(), "primary") == sets.end()) {
+    sets.insert(sets.begin(), "primary");
+    if (!o.quiet) std::cerr << "bvhlab: note: --heatmap adds the primary rays to --rays\n";
+  }
   const CameraKind camera = parse_camera(o.camera);  // before the scene: a typo costs nothing
   const Layout layout = Layout::parse(o.layout);
   if (layout.config.width != 2) pick_kernel(int(layout.config.width), o.kernel);
@@ -482,6 +496,7 @@ int cmd_eval(const EvalCliOptions& o) {
   spec.camera = camera;
   spec.layout = o.layout;
   spec.kernel = o.kernel;
+  if (heatmap) spec.heatmap = {o.heatmap_dir, std::filesystem::path(o.tree_in).stem().string(), o.tree_in};
   add_evaluation(j, scene, f.tree, spec, exec.threads(), o.ct, o.ci);
   j["build"]["peak_rss_bytes"] = peak_rss_bytes();
   if (!o.json_out.empty()) write_json(o.json_out, j);
@@ -511,6 +526,9 @@ int cmd_eval(const EvalCliOptions& o) {
         }
         std::cout << "\n";
       }
+    if (heatmap)
+      std::cout << "  heatmaps " << (std::filesystem::path(o.heatmap_dir) / heatmap_stem(scene.name, spec.heatmap.label, o.layout)).string()
+                << ".{node_tests,tri_tests,total_tests}.{npy,json,png}\n";
   }
   if (j.value("valid_hits", true) == false) throw RunFailed(scene.name + ": traversal disagrees with the reference");
   return 0;

@@ -8,6 +8,7 @@
 
 #include "core/scene.hpp"
 #include "core/tree.hpp"
+#include "experiments/heatmap.hpp"
 #include "experiments/report.hpp"
 #include "traversal/exact.hpp"
 #include "traversal/rays.hpp"
@@ -31,6 +32,7 @@ struct EvalSpec {
   CameraKind camera = CameraKind::Framed;     // the primary camera (traversal/rays.hpp)
   std::string layout = "bvh2";    // what the rays traverse (builders/collapse_wide.hpp): bvh2, bvh4, bvh8[:k=v,...]
   std::string kernel;             // empty: the fastest this CPU runs for the layout's width
+  HeatmapSpec heatmap;            // heatmap.dir set: the primary rays' heatmaps (rays must hold primary)
 };
 
 struct MeasureSpec {
@@ -93,6 +95,7 @@ struct EvalCliOptions {
   std::string camera = "framed";  // parsed by parse_camera (traversal/rays.hpp)
   std::string layout = "bvh2";
   std::string kernel;             // empty: the fastest this CPU runs
+  std::string heatmap_dir;        // --heatmap: the primary rays' heatmaps go here
   bool quiet = false;
 };
 

@@ -34,9 +34,13 @@ void add_eval(Commands& c) {
                  "max_leaf_size=N,ct=X,ci=Y] (docs/layouts.md)");
   a->add_option("--kernel", o->kernel,
                 "traversal kernel: auto (default: the fastest this CPU runs), scalar, sse4, avx2, avx512");
+  a->add_option("--heatmap", o->heatmap_dir,
+                "write the primary rays' per-pixel node tests, triangle tests and their sum here (.npy, .json, .png; "
+                "adds primary to --rays)");
   add_quiet(a, o->quiet);
   cmd.run = [o] {
     check_output_file(o->json_out, "--json");
+    check_output_dir(o->heatmap_dir, "--heatmap");
     check_output_file(o->debug_out, "--debug-out", false);
     return cmd_eval(*o);
   };
