@@ -4,8 +4,11 @@
 Inputs, one or more files, charted together:
   bvhlab.results/1 (`bvhlab run`, `bvhlab merge`: DIR/results.json),
   bvhlab.result/1 (one result of `bvhlab build --json` or `bvhlab eval --json`),
-  bvhlab.advice/1 (`bvhlab advise --json`: its own chart, below).
-A missing file or one that is none of these: one line on stderr, exit 2.
+  bvhlab.advice/1 (`bvhlab advise --json`: its own chart, below),
+  heatmaps of `bvhlab eval --heatmap DIR`: DIR itself, its .npy files or their .json
+     sidecars (bvhlab.heatmap/1), all of one scene, resolution and camera.
+A missing file, one that is none of these, or heatmaps that cannot share a figure: one
+line on stderr, exit 2, nothing written.
 
 Charts, each drawn only where the results hold its data (PNG and SVG):
   speed_vs_quality_<scene>: build time (log x, min-max error bars) against SAH and,
@@ -31,7 +34,14 @@ Charts, each drawn only where the results hold its data (PNG and SVG):
      collapse), Embree's native BVH as a reference; the other charts take one result
      per build (its bvh2 one where there is one), as the layout changes no build;
   advice_<scene> (advice files): predicted total time (build + N x per-ray) against
-     the ray count N per pipeline, the asked N and the crossovers marked.
+     the ray count N per pipeline, the asked N and the crossovers marked;
+  heatmaps_<scene>_<quantity>[_log] (heatmaps): per quantity (node_tests, tri_tests,
+     total_tests), every tree's heatmap side by side on one turbo colour scale (--log:
+     logarithmic, 0 grey), one colour bar;
+  heatmap_diff_<scene>_<quantity>_<A>_minus_<B> (--diff A,B): A - B per pixel, a
+     diverging map white at 0 on a range symmetric about it (red: A costs more).
+--single (what eval --heatmap runs) draws each heatmap alone as the PNG its sidecar
+names, and nothing else.
 Every chart skipped is printed with the reason. charts.json (bvhlab.charts/1) lists
 each chart written with its panels: title, axis labels, scales, limits, ticks, the
 series and which carry error bars, and the point labels with their boxes in pixels.
@@ -51,16 +61,29 @@ def fail(msg):
     sys.exit(2)
 
 
-try:
-    import matplotlib
-    matplotlib.use("Agg")
-    matplotlib.rcParams["axes.formatter.useoffset"] = False  # ticks as the values, not "+4.08e1"
-    import matplotlib.pyplot as plt
-    from matplotlib.collections import LineCollection
-    from matplotlib.text import Annotation, Text
-    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
-except ImportError:
-    fail("matplotlib is not installed for /usr/bin/python3 (apt-get install python3-matplotlib)")
+def import_matplotlib():
+    """Imported once the inputs are checked: a bad input is refused without the second
+    that matplotlib takes to load."""
+    global matplotlib, plt, colors, LineCollection, Annotation, Text, FuncFormatter, LogLocator, NullFormatter
+    try:
+        import matplotlib
+        matplotlib.use("Agg")
+        matplotlib.rcParams["axes.formatter.useoffset"] = False  # ticks as the values, not "+4.08e1"
+        import matplotlib.pyplot as plt
+        from matplotlib import colors
+        from matplotlib.collections import LineCollection
+        from matplotlib.text import Annotation, Text
+        from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+    except ImportError:
+        fail("matplotlib is not installed for /usr/bin/python3 (apt-get install python3-matplotlib)")
+
+
+def import_numpy():
+    global np
+    try:
+        import numpy as np
+    except ImportError:
+        fail("numpy is not installed for /usr/bin/python3 (apt-get install python3-numpy)")
 
 RAY_ORDER = ["primary", "diffuse", "shadow", "ao", "random"]
 DPI = 110
@@ -91,9 +114,16 @@ def check_result(path, r, where):
 
 
 def load_inputs(paths):
-    """The results of every results and result file, in the order given, and the advice files."""
-    results, advice = [], []
+    """The results of every results and result file, in the order given, the advice files
+    and the heatmaps (directories, .npy files and their .json sidecars)."""
+    results, advice, heatmaps = [], [], []
     for path in paths:
+        if os.path.isdir(path):
+            heatmaps += heatmaps_in_dir(path)
+            continue
+        if path.endswith(".npy"):
+            heatmaps.append(load_heatmap(path[:-len(".npy")] + ".json"))
+            continue
         data = read_json(path)
         schema = data.get("schema") if isinstance(data, dict) else None
         if schema == "bvhlab.results/1":
@@ -105,9 +135,11 @@ def load_inputs(paths):
             results.append(check_result(path, data, "the result"))
         elif schema == "bvhlab.advice/1":
             advice.append(data)
+        elif schema == HEATMAP_SCHEMA:
+            heatmaps.append(load_heatmap(path, data))
         else:
-            fail(f"{path}: not a bvhlab.results/1, bvhlab.result/1 or bvhlab.advice/1 file")
-    return results, advice
+            fail(f"{path}: not a bvhlab.results/1, bvhlab.result/1, bvhlab.advice/1 or {HEATMAP_SCHEMA} file")
+    return results, advice, heatmaps
 
 
 def machine_of(tool, default):
@@ -243,23 +275,28 @@ class Output:
         self.out, self.machine = out, machine
         self.written, self.skipped, self.charts = [], [], []
 
-    def save(self, fig, name):
+    def save(self, fig, name, colour_scale=None):
+        """colour_scale: for image charts, the colour map and range, in charts.json."""
         fig.canvas.draw()
         panels = [describe_axes(ax) for ax in fig.axes if ax.get_visible() and ax.has_data()]
         for ext in ("png", "svg"):
             path = os.path.join(self.out, f"{name}.{ext}")
-            fig.savefig(path, dpi=DPI, bbox_inches="tight")
+            save_figure(fig, path, ext)
             self.written.append(path)
         plt.close(fig)
-        self.charts.append({"name": name, "panels": panels})
+        chart = {"name": name, "panels": panels}
+        if colour_scale:
+            chart["colour_scale"] = colour_scale
+        self.charts.append(chart)
 
     def skip(self, why):
         self.skipped.append(why)
 
     def side_file(self, name, obj):
         path = os.path.join(self.out, name)
-        with open(path, "w") as f:
+        with open(temp_name(path), "w") as f:
             json.dump(obj, f, indent=2)
+        os.replace(temp_name(path), path)
         self.written.append(path)
 
     def finish(self):
@@ -268,6 +305,16 @@ class Output:
             print(w)
         for s in self.skipped:
             print(f"skipped {s}")
+
+
+def temp_name(path):
+    return f"{path}.tmp.{os.getpid()}"
+
+
+def save_figure(fig, path, ext):
+    """Written under a temporary name and renamed, so a chart is whole or absent."""
+    fig.savefig(temp_name(path), format=ext, dpi=DPI, bbox_inches="tight")
+    os.replace(temp_name(path), path)
 
 
 def box(bb):
@@ -1166,6 +1213,230 @@ def chart_advice(data, o):
     o.save(fig, f"advice_{safe(scene)}")
 
 
+# ---------------------------------------------------------------- heatmaps
+#
+# Per-pixel traversal cost of the primary rays (the picture of Stich et al. 2009,
+# Fig. 1), as `bvhlab eval --heatmap DIR` writes it: STEM.QUANTITY.npy (uint32, height x
+# width, row 0 at the top) and its sidecar STEM.QUANTITY.json (bvhlab.heatmap/1).
+
+HEATMAP_SCHEMA = "bvhlab.heatmap/1"
+HEATMAP_CMAP = "turbo"
+DIFF_CMAP = "RdBu_r"  # diverging, white at 0; red where the first heatmap costs more
+QUANTITY_TEXT = {"node_tests": "node (box) tests", "tri_tests": "triangle tests",
+                 "total_tests": "node + triangle tests"}
+SIDECAR_FIELDS = ["scene", "label", "pipeline", "layout", "quantity", "width", "height", "camera", "npy", "dtype"]
+
+
+def load_heatmap(path, side=None):
+    """{path, side, data}: a sidecar and its counts, checked against each other."""
+    if side is None:
+        if not os.path.exists(path):
+            fail(f"{path}: no such file (a heatmap's .npy needs the .json sidecar bvhlab eval --heatmap writes beside it)")
+        side = read_json(path)
+    if not isinstance(side, dict) or side.get("schema") != HEATMAP_SCHEMA:
+        fail(f"{path}: not a {HEATMAP_SCHEMA} file")
+    missing = [k for k in SIDECAR_FIELDS if k not in side]
+    if missing or not isinstance(side["scene"], dict) or "name" not in side["scene"]:
+        fail(f"{path}: a heatmap sidecar without {', '.join(missing or ['scene.name'])}")
+    import_numpy()
+    npy = os.path.join(os.path.dirname(path), side["npy"])
+    try:
+        data = np.load(npy, allow_pickle=False)
+    except OSError as e:
+        fail(f"{npy}: {e.strerror or e}")
+    except ValueError as e:
+        fail(f"{npy}: not a .npy file ({e})")
+    want = (side["height"], side["width"])
+    if data.shape != want or data.dtype != np.dtype(side["dtype"]):
+        fail(f"{npy}: holds {data.dtype.str} {'x'.join(map(str, data.shape))}, its sidecar {path} says "
+             f"{side['dtype']} {want[0]}x{want[1]}")
+    return {"path": path, "side": side, "data": data}
+
+
+def heatmaps_in_dir(d):
+    found = []
+    for name in sorted(os.listdir(d)):
+        path = os.path.join(d, name)
+        if not name.endswith(".json") or not os.path.isfile(path):
+            continue
+        data = read_json(path)
+        if isinstance(data, dict) and data.get("schema") == HEATMAP_SCHEMA:
+            found.append(load_heatmap(path, data))
+    if not found:
+        fail(f"{d}: holds no heatmaps (the .json sidecars bvhlab eval --heatmap writes)")
+    return found
+
+
+def check_heatmaps(hms):
+    """One figure shows one picture: every heatmap of one scene, resolution and camera.
+    Repeated files (a directory and a file in it) count once. Sets each one's name."""
+    seen, unique = set(), []
+    for h in hms:
+        real = os.path.realpath(h["path"])
+        if real not in seen:
+            seen.add(real)
+            unique.append(h)
+    first = unique[0]
+
+    def what(h):
+        s = h["side"]
+        return {"scene": f"{s['scene']['name']} (hash {s['scene'].get('hash')})",
+                "resolution": f"{s['width']}x{s['height']}",
+                "camera": (s["camera"] or {}).get("name")}
+    for h in unique[1:]:
+        a, b = what(first), what(h)
+        for k in ("scene", "resolution", "camera"):
+            if a[k] != b[k]:
+                fail(f"heatmaps of different {k}s cannot share a figure: {first['path']} ({a[k]}) and "
+                     f"{h['path']} ({b[k]})")
+    one_layout = len({h["side"]["layout"] for h in unique}) == 1
+    by_key = {}
+    for h in unique:
+        s = h["side"]
+        h["name"] = s["label"] if one_layout else f"{s['label']} [{s['layout']}]"
+        key = (h["name"], s["quantity"])
+        if key in by_key:
+            fail(f"two heatmaps of {h['name']} ({s['quantity']}): {by_key[key]['path']} and {h['path']}")
+        by_key[key] = h
+    return unique
+
+
+def resolve_name(token, hms):
+    """The heatmap name a --diff token means: a name, or a label or pipeline that names
+    one heatmap name alone."""
+    names = list(dict.fromkeys(h["name"] for h in hms))
+    if token in names:
+        return token
+    for field in ("label", "pipeline", "tree"):
+        hit = list(dict.fromkeys(h["name"] for h in hms if h["side"].get(field) == token))
+        if len(hit) == 1:
+            return hit[0]
+        if len(hit) > 1:
+            fail(f"--diff: {token} names several heatmaps ({', '.join(hit)}); give one of these names")
+    return None
+
+
+def parse_diff(text, hms):
+    """(A, B) from "A,B"; a name may hold commas (a pipeline's parameters), so every
+    comma is tried as the separator."""
+    names = list(dict.fromkeys(h["name"] for h in hms))
+    for i, c in enumerate(text):
+        if c != ",":
+            continue
+        a, b = resolve_name(text[:i], hms), resolve_name(text[i + 1:], hms)
+        if a and b:
+            if a == b:
+                fail(f"--diff {text}: names {a} twice")
+            return a, b
+    fail(f"--diff {text}: not two of the heatmaps given, as A,B (they are: {', '.join(names)})")
+
+
+def quantities_of(hms):
+    order = list(QUANTITY_TEXT)
+    qs = {h["side"]["quantity"] for h in hms}
+    return [q for q in order if q in qs] + sorted(qs - set(order))
+
+
+def heatmap_norm(vmax, log):
+    if log:
+        return colors.LogNorm(vmin=1, vmax=max(2, vmax))
+    return colors.Normalize(vmin=0, vmax=max(1, vmax))
+
+
+def heatmap_cmap(log):
+    # On a log scale a pixel of 0 tests has no colour of the scale: it is drawn grey.
+    return matplotlib.colormaps[HEATMAP_CMAP].with_extremes(bad="0.75") if log else HEATMAP_CMAP
+
+
+def shown(data, log):
+    return np.ma.masked_equal(data, 0) if log else data
+
+
+def bar_label(quantity, log):
+    text = f"{QUANTITY_TEXT.get(quantity, quantity)} per pixel"
+    return text + (" (log scale; grey: 0)" if log else "")
+
+
+def image_axes(ax, title):
+    ax.set_xticks([])
+    ax.set_yticks([])
+    ax.set_title(title, fontsize=9)
+
+
+def caption(h):
+    s = h["side"]
+    cam = (s["camera"] or {}).get("name", "?")
+    return f"{s['scene']['name']}, primary rays, {s['width']}x{s['height']} pixels, {cam} camera"
+
+
+def stats_text(data):
+    return f"mean {data.mean():.2f}, max {int(data.max())}"
+
+
+def chart_heatmaps(hms, o, log):
+    """Per quantity, every tree's heatmap side by side on one colour scale."""
+    scene = hms[0]["side"]["scene"]["name"]
+    for q in quantities_of(hms):
+        panels = [h for h in hms if h["side"]["quantity"] == q]
+        vmax = max(int(h["data"].max()) for h in panels)
+        norm, cmap = heatmap_norm(vmax, log), heatmap_cmap(log)
+        n = len(panels)
+        ncols = min(n, 4)
+        nrows = (n + ncols - 1) // ncols
+        fig, axes = plt.subplots(nrows, ncols, figsize=(3.6 * ncols + 1.2, 3.9 * nrows), squeeze=False, dpi=DPI)
+        flat = [ax for row in axes for ax in row]
+        for ax in flat[n:]:
+            ax.set_visible(False)
+        for ax, h in zip(flat, panels):
+            im = ax.imshow(shown(h["data"], log), cmap=cmap, norm=norm, interpolation="nearest")
+            image_axes(ax, f"{h['name']} ({h['side']['kernel']})\n{stats_text(h['data'])}")
+        fig.colorbar(im, ax=flat[:n], shrink=0.85, label=bar_label(q, log))
+        fig.suptitle(f"{QUANTITY_TEXT.get(q, q)} per primary ray, one colour scale: {caption(panels[0])}\n{o.machine}",
+                     fontsize=10)
+        o.save(fig, f"heatmaps_{safe(scene)}_{q}" + ("_log" if log else ""),
+               {"cmap": HEATMAP_CMAP, "scale": "log" if log else "linear", "vmin": float(norm.vmin),
+                "vmax": float(norm.vmax),
+                "panels": [{"name": h["name"], "file": h["path"], "mean": float(h["data"].mean()),
+                            "max": int(h["data"].max())} for h in panels]})
+
+
+def chart_heatmap_diff(hms, o, a, b):
+    """A minus B per pixel, per quantity both have, on a range symmetric about 0."""
+    scene = hms[0]["side"]["scene"]["name"]
+    for q in quantities_of(hms):
+        ha = next((h for h in hms if h["name"] == a and h["side"]["quantity"] == q), None)
+        hb = next((h for h in hms if h["name"] == b and h["side"]["quantity"] == q), None)
+        if not ha or not hb:
+            o.skip(f"heatmap_diff_{safe(scene)}_{q}: only one of {a} and {b} has a {q} heatmap")
+            continue
+        d = ha["data"].astype(np.int64) - hb["data"].astype(np.int64)
+        lim = max(1, int(np.abs(d).max()))
+        fig, ax = plt.subplots(figsize=(5.6, 4.9), dpi=DPI)
+        im = ax.imshow(d, cmap=DIFF_CMAP, norm=colors.Normalize(vmin=-lim, vmax=lim), interpolation="nearest")
+        image_axes(ax, f"{a} minus {b}: mean {d.mean():+.3f}, range {int(d.min())} to {int(d.max())}\n"
+                       f"red: {a} costs more, blue: {b} costs more")
+        fig.colorbar(im, ax=ax, shrink=0.9, label=f"difference in {QUANTITY_TEXT.get(q, q)} per pixel")
+        fig.suptitle(f"{caption(ha)}\n{o.machine}", fontsize=9)
+        o.save(fig, f"heatmap_diff_{safe(scene)}_{q}_{safe(a)}_minus_{safe(b)}",
+               {"cmap": DIFF_CMAP, "scale": "linear", "vmin": float(-lim), "vmax": float(lim), "center": 0.0,
+                "minuend": a, "subtrahend": b, "mean": float(d.mean())})
+
+
+def draw_single_heatmaps(hms, out):
+    """What eval --heatmap draws: each heatmap alone, with its colour bar, as the PNG its
+    sidecar names; nothing on stdout (eval may be writing its JSON there)."""
+    for h in hms:
+        s = h["side"]
+        fig, ax = plt.subplots(figsize=(5.4, 4.9), dpi=DPI)
+        im = ax.imshow(h["data"], cmap=HEATMAP_CMAP, norm=heatmap_norm(int(h["data"].max()), False),
+                       interpolation="nearest")
+        image_axes(ax, f"{s['label']}, {s['layout']} ({s['kernel']}): {stats_text(h['data'])}")
+        fig.colorbar(im, ax=ax, shrink=0.9, label=bar_label(s["quantity"], False))
+        fig.suptitle(caption(h), fontsize=9)
+        save_figure(fig, os.path.join(out, s["png"]), "png")
+        plt.close(fig)
+
+
 # ---------------------------------------------------------------- main
 
 def main():
@@ -1174,14 +1445,31 @@ def main():
     ap.add_argument("--out", required=True)
     ap.add_argument("--machine", default="")
     ap.add_argument("--registry", default="", help="bvhlab builders --json output (bvhlab plot passes it)")
+    ap.add_argument("--log", action="store_true", help="heatmaps on a log colour scale")
+    ap.add_argument("--diff", default="", metavar="A,B", help="also heatmap A minus heatmap B")
+    ap.add_argument("--single", action="store_true", help="each heatmap alone, as its sidecar's PNG (eval --heatmap)")
     a = ap.parse_args()
     load_registry(a.registry)
-    results, advice = load_inputs(a.inputs)
+    results, advice, heatmaps = load_inputs(a.inputs)
+    # Every check before the first file: a refused call writes nothing.
+    if heatmaps:
+        heatmaps = check_heatmaps(heatmaps)
+    elif a.log or a.diff:
+        fail(f"{'--log' if a.log else '--diff'}: applies to heatmaps, and none of the inputs is one")
+    diff = parse_diff(a.diff, heatmaps) if a.diff else None
+    import_matplotlib()
     os.makedirs(a.out, exist_ok=True)
+    if a.single:
+        draw_single_heatmaps(heatmaps, a.out)
+        return
     tool = next((r["tool"] for r in results if r.get("tool")), None)
     o = Output(a.out, machine_of(tool, a.machine or "unknown machine"))
     for data in advice:
         chart_advice(data, o)
+    if heatmaps:
+        chart_heatmaps(heatmaps, o, a.log)
+        if diff:
+            chart_heatmap_diff(heatmaps, o, *diff)
     untimed = sorted({r["pipeline"] for r in results if not r.get("error") and not measured(r)})
     if untimed:
         o.skip(f"build-time charts of {listed(untimed)}: no timed build (a tree file read by eval); "
