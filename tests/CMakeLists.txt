@@ -25,3 +25,9 @@ add_test(NAME "slurm_sweep.sh runs a 2-task array on a local Slurm cluster with 
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm_sweep_test.sh $<TARGET_FILE:bvhlab> ${CMAKE_SOURCE_DIR})
 set_tests_properties("results.csv read with pandas equals results.json"
                      "slurm_sweep.sh runs a 2-task array on a local Slurm cluster with a requeue and merges it" PROPERTIES TIMEOUT 300)
+# Traversal-cost heatmaps (eval --heatmap, plot side by side and --diff), checked with
+# numpy through /usr/bin/python3; fails, not skips, where numpy is missing.
+add_test(NAME "heatmaps of eval and plot read with numpy match the result means"
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_heatmaps.py $<TARGET_FILE:bvhlab>
+                 ${CMAKE_CURRENT_BINARY_DIR}/scratch_heatmaps)
+set_tests_properties("heatmaps of eval and plot read with numpy match the result means" PROPERTIES TIMEOUT 300)

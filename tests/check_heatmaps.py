@@ -1,0 +1,191 @@
+"""Traversal-cost heatmaps of `bvhlab eval --heatmap` and `bvhlab plot` (ctest).
+
+usage: /usr/bin/python3 tests/check_heatmaps.py BVHLAB WORKDIR
+
+Builds a median and a binned_sah tree of cgal:bunny00 and evaluates them at 64x64 with
+--heatmap (the median one asking for shadow rays alone, so that --heatmap has to add
+the primary rays; binned_sah at 1 and 2 threads, and as bvh4). Reads every .npy with
+numpy.load (the honest test of bvhlab's NPY writer), checks its header, shape and
+dtype, that its counts sum to the eval JSON's means times the pixel count, that the
+sidecar says what the data holds, that total = node + triangle tests pixel for pixel,
+that the bytes do not depend on the thread count, and that the PNGs differ between
+the two trees. Then `bvhlab plot` side by side (one shared colour scale, read back from
+charts.json), with --log, and --diff; and bad input to eval and plot: exit 2, one line
+on stderr, nothing written.
+"""
+import json
+import os
+import shutil
+import subprocess
+import sys
+
+try:
+    import numpy as np
+except ImportError as e:
+    sys.exit(f"FAIL: numpy is not importable by {sys.executable} ({e}); scripts/setup.sh installs python3-numpy")
+
+BVHLAB, WORK = sys.argv[1], sys.argv[2]
+SCENE, STEM_SCENE = "cgal:bunny00", "cgal_bunny00"
+FAST = ["--width", "64", "--no-embree", "--exact-rays", "0", "--quiet"]
+QUANTITIES = ["node_tests", "tri_tests", "total_tests"]
+failures = []
+
+
+def check(ok, what):
+    if not ok:
+        failures.append(what)
+    return ok
+
+
+def run(args, code=0):
+    p = subprocess.run([BVHLAB] + args, capture_output=True, text=True)
+    if p.returncode != code:
+        sys.exit(f"FAIL: bvhlab {' '.join(args)}: exit {p.returncode}, expected {code}\n{p.stderr}")
+    return p
+
+
+def refused(args, out_path, *named):
+    """Bad input: exit 2, one line on stderr naming what is at fault, nothing at out_path."""
+    p = run(args, 2)
+    lines = p.stderr.strip().splitlines()
+    check(len(lines) == 1, f"bvhlab {' '.join(args)}: {len(lines)} lines on stderr, not one: {p.stderr!r}")
+    for n in named:
+        check(n in p.stderr, f"bvhlab {' '.join(args)}: the error does not name {n}: {p.stderr.strip()}")
+    check(not os.path.exists(out_path), f"bvhlab {' '.join(args)}: wrote {out_path} though it refused")
+
+
+def close(a, b, rel=1e-12):
+    return abs(a - b) <= rel * max(1.0, abs(a), abs(b))
+
+
+def npy_header(path):
+    with open(path, "rb") as f:
+        head = f.read(10)
+        size = int.from_bytes(head[8:10], "little")
+        return head[:8], size, f.read(size).decode("latin1")
+
+
+shutil.rmtree(WORK, ignore_errors=True)
+os.makedirs(WORK)
+w = lambda *p: os.path.join(WORK, *p)
+
+for b in ("median", "binned_sah"):
+    run(["build", SCENE, "--builder", b, "--tree", w(f"{b}.bvh"), "--quiet"])
+run(["eval", SCENE, "--tree", w("median.bvh"), "--rays", "shadow", "--threads", "1", "--heatmap", w("hm"),
+     "--json", w("median.json")] + FAST)
+run(["eval", SCENE, "--tree", w("binned_sah.bvh"), "--rays", "primary", "--threads", "2", "--heatmap", w("hm"),
+     "--json", w("binned_sah.json")] + FAST)
+run(["eval", SCENE, "--tree", w("binned_sah.bvh"), "--rays", "primary", "--threads", "1", "--heatmap", w("hm1"),
+     "--json", w("binned_sah_t1.json")] + FAST)
+run(["eval", SCENE, "--tree", w("binned_sah.bvh"), "--rays", "primary", "--layout", "bvh4", "--heatmap",
+     w("hm4"), "--json", w("binned_sah_bvh4.json")] + FAST)
+
+median_json = json.load(open(w("median.json")))
+check(set(median_json["rays"]) == {"primary", "shadow"},
+      f"--rays shadow --heatmap: the result holds {sorted(median_json['rays'])}, not primary and shadow")
+
+arrays = {}
+for label, layout, d, result in [("median", "bvh2", "hm", "median.json"), ("binned_sah", "bvh2", "hm", "binned_sah.json"),
+                                 ("binned_sah", "bvh2", "hm1", "binned_sah_t1.json"),
+                                 ("binned_sah", "bvh4", "hm4", "binned_sah_bvh4.json")]:
+    j = json.load(open(w(result)))
+    primary = j["rays"]["primary"]
+    stem = f"{STEM_SCENE}.{label}.{layout}"
+    for q in QUANTITIES:
+        npy, side_path, png = (w(d, f"{stem}.{q}.{ext}") for ext in ("npy", "json", "png"))
+        if not check(all(os.path.isfile(p) for p in (npy, side_path, png)), f"{stem}.{q}: .npy, .json or .png missing in {d}"):
+            continue
+        magic, size, header = npy_header(npy)
+        check(magic == b"\x93NUMPY\x01\x00", f"{npy}: magic and version {magic!r}, not NPY 1.0")
+        check((10 + size) % 64 == 0 and header.endswith("\n"), f"{npy}: header of {10 + size} bytes, not 64-aligned")
+        a = np.load(npy, allow_pickle=False)
+        check(a.dtype == np.dtype("<u4") and a.shape == (64, 64), f"{npy}: {a.dtype.str} {a.shape}, not <u4 (64, 64)")
+        check(a.size == primary["count"], f"{npy}: {a.size} pixels for {primary['count']} primary rays")
+        side = json.load(open(side_path))
+        for k, want in [("schema", "bvhlab.heatmap/1"), ("quantity", q), ("label", label), ("layout", layout),
+                        ("pipeline", j["pipeline"]), ("kernel", primary["kernel"]), ("camera", primary["camera"]),
+                        ("width", 64), ("height", 64), ("dtype", "<u4"), ("npy", f"{stem}.{q}.npy"),
+                        ("sum", int(a.sum(dtype=np.uint64))), ("max", int(a.max()))]:
+            check(side.get(k) == want, f"{side_path}: {k} = {side.get(k)!r}, not {want!r}")
+        check(side.get("scene", {}).get("name") == SCENE, f"{side_path}: scene {side.get('scene')}")
+        check(close(side["mean"], a.sum(dtype=np.uint64) / a.size), f"{side_path}: mean {side['mean']} != sum / pixels")
+        with open(png, "rb") as f:
+            check(f.read(8) == b"\x89PNG\r\n\x1a\n", f"{png}: not a PNG")
+        arrays[(d, label, layout, q)] = a
+    node, tri, total = (arrays.get((d, label, layout, q)) for q in QUANTITIES)
+    if node is None or tri is None or total is None:
+        continue
+    n = node.size
+    # The heatmap's counts are the rays the result's means summarize.
+    for q, a in (("node_tests", node), ("tri_tests", tri)):
+        check(close(float(a.sum(dtype=np.uint64)), primary[q]["mean"] * n),
+              f"{d}/{stem}.{q}: sum {a.sum()} != rays.primary.{q}.mean {primary[q]['mean']} x {n}")
+        check(int(a.max()) == primary[q]["max"], f"{d}/{stem}.{q}: max {a.max()} != rays.primary.{q}.max")
+    check(np.array_equal(total, node.astype(np.uint64) + tri), f"{d}/{stem}: total_tests != node_tests + tri_tests")
+    check(close(float(total.sum(dtype=np.uint64)), (primary["node_tests"]["mean"] + primary["tri_tests"]["mean"]) * n),
+          f"{d}/{stem}.total_tests: sum != (node_tests.mean + tri_tests.mean) x {n}")
+    check(node.max() > node.min(), f"{d}/{stem}.node_tests: every pixel costs the same ({node.min()})")
+
+for q in QUANTITIES:
+    name = f"{STEM_SCENE}.binned_sah.bvh2.{q}.npy"
+    with open(w("hm", name), "rb") as f2, open(w("hm1", name), "rb") as f1:
+        check(f1.read() == f2.read(), f"{name}: the bytes at 1 and at 2 threads differ")
+    pm, pb = (w("hm", f"{STEM_SCENE}.{t}.bvh2.{q}.png") for t in ("median", "binned_sah"))
+    if os.path.isfile(pm) and os.path.isfile(pb):
+        check(open(pm, "rb").read() != open(pb, "rb").read(), f"{q}: the median and binned_sah PNGs are the same")
+    check(not np.array_equal(arrays.get(("hm", "median", "bvh2", q)), arrays.get(("hm", "binned_sah", "bvh2", q))),
+          f"{q}: the median and binned_sah counts are the same")
+
+# plot: side by side on one scale, and the difference.
+run(["plot", w("hm"), "--out", w("fig"), "--diff", "median,binned_sah"])
+charts = {c["name"]: c for c in json.load(open(w("fig", "charts.json")))["charts"]}
+for q in QUANTITIES:
+    m, b = arrays[("hm", "median", "bvh2", q)], arrays[("hm", "binned_sah", "bvh2", q)]
+    name = f"heatmaps_{STEM_SCENE}_{q}"
+    c = charts.get(name)
+    if check(c is not None, f"plot: no {name} in charts.json"):
+        cs = c["colour_scale"]
+        check(cs["cmap"] == "turbo" and cs["scale"] == "linear", f"{name}: colour scale {cs}")
+        check(cs["vmin"] == 0 and cs["vmax"] == max(int(m.max()), int(b.max())),
+              f"{name}: range {cs['vmin']}..{cs['vmax']}, not 0..{max(m.max(), b.max())} shared by both trees")
+        check(sorted(p["name"] for p in cs["panels"]) == ["binned_sah", "median"], f"{name}: panels {cs['panels']}")
+    dname = f"heatmap_diff_{STEM_SCENE}_{q}_median_minus_binned_sah"
+    c = charts.get(dname)
+    if check(c is not None, f"plot --diff: no {dname} in charts.json"):
+        d = m.astype(np.int64) - b.astype(np.int64)
+        cs = c["colour_scale"]
+        check(cs["vmax"] == -cs["vmin"] == max(1, int(np.abs(d).max())) and cs["center"] == 0,
+              f"{dname}: range {cs['vmin']}..{cs['vmax']}, not symmetric +-{np.abs(d).max()}")
+        check(close(cs["mean"], float(d.mean())), f"{dname}: mean {cs['mean']} != {d.mean()}")
+    for n in (name, dname):
+        for ext in ("png", "svg"):
+            check(os.path.isfile(w("fig", f"{n}.{ext}")), f"plot: {n}.{ext} missing")
+npys = [w("hm", f"{STEM_SCENE}.{t}.bvh2.node_tests.npy") for t in ("median", "binned_sah")]
+run(["plot"] + npys + ["--out", w("figlog"), "--log"])
+c = {c["name"]: c for c in json.load(open(w("figlog", "charts.json")))["charts"]}.get(f"heatmaps_{STEM_SCENE}_node_tests_log")
+check(c is not None and c["colour_scale"]["scale"] == "log", "plot --log: no log-scale node_tests chart")
+
+# Bad input: exit 2, one line, nothing written.
+run(["build", "proc:grid:n=20", "--builder", "median", "--tree", w("grid.bvh"), "--quiet"])
+run(["eval", "proc:grid:n=20", "--tree", w("grid.bvh"), "--heatmap", w("grid")] + FAST)
+run(["eval", SCENE, "--tree", w("median.bvh"), "--rays", "primary", "--width", "32", "--no-embree", "--exact-rays",
+     "0", "--quiet", "--heatmap", w("hm32")])
+grid = w("grid", "proc_grid_n_20.grid.bvh2.node_tests.json")
+small = w("hm32", f"{STEM_SCENE}.median.bvh2.node_tests.json")
+refused(["plot", w("hm"), grid, "--out", w("bad1")], w("bad1"), "scenes", grid)
+refused(["plot", npys[0], small, "--out", w("bad2")], w("bad2"), "resolutions", small)
+refused(["plot", w("hm", "nothing.npy"), "--out", w("bad3")], w("bad3"), "nothing.npy")
+os.makedirs(w("lonely"))
+shutil.copy(npys[0], w("lonely", "x.npy"))
+refused(["plot", w("lonely", "x.npy"), "--out", w("bad4")], w("bad4"), "x.json")
+refused(["plot", w("hm"), "--out", w("bad5"), "--diff", "median,sbvh"], w("bad5"), "median,sbvh")
+refused(["plot", w("median.json"), "--out", w("bad6"), "--diff", "median,binned_sah"], w("bad6"), "--diff")
+open(w("afile"), "w").close()
+refused(["eval", SCENE, "--tree", w("median.bvh"), "--heatmap", w("afile")] + FAST, w("afile", "x"), "afile")
+run(["build", "proc:empty", "--builder", "median", "--tree", w("empty.bvh"), "--quiet"])
+refused(["eval", "proc:empty", "--tree", w("empty.bvh"), "--heatmap", w("empty")] + FAST, w("empty"), "proc:empty")
+
+if failures:
+    print("FAIL:\n  " + "\n  ".join(failures))
+    sys.exit(1)
+print("heatmaps: every check passed")
