@@ -133,6 +133,11 @@ RunConfig read_common(const JsonFields& f) {
   base.width = unsigned(f.integer("primary_width", 256, 1, 8192));
   base.epo = f.flag("epo", false);
   base.embree_native = f.flag("embree_native", false);
+  base.heatmaps = f.flag("heatmaps", false);
+  // Unlike eval --heatmap, which adds the primary rays, an experiment's ray sets are its
+  // identity (they name its run files), so a missing primary is the file's mistake.
+  if (base.heatmaps && std::find(base.rays.begin(), base.rays.end(), "primary") == base.rays.end())
+    throw InputError(f.where("heatmaps") + ": heatmaps are of the primary rays; add \"primary\" to \"rays\"");
   return base;
 }
 
@@ -190,7 +195,7 @@ Experiment load_experiment(const std::string& path, const std::vector<std::strin
   if (!j.is_object()) throw InputError(path + ": an experiment is a JSON object");
   const JsonFields f(j, path);
   f.only({"name", "description", "scenes", "pipelines", "threads", "rays", "runs", "primary_width", "epo",
-          "embree_native", "animation", "layouts"});
+          "embree_native", "animation", "layouts", "heatmaps"});
   Experiment e;
   e.path = path;
   e.name = f.text("name", fs::path(path).stem().string());

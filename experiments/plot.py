@@ -1430,9 +1430,8 @@ def draw_single_heatmaps(hms, out):
         fig, ax = plt.subplots(figsize=(5.4, 4.9), dpi=DPI)
         im = ax.imshow(h["data"], cmap=HEATMAP_CMAP, norm=heatmap_norm(int(h["data"].max()), False),
                        interpolation="nearest")
-        image_axes(ax, f"{s['label']}, {s['layout']} ({s['kernel']}): {stats_text(h['data'])}")
+        image_axes(ax, f"{caption(h)}\n{s['label']}, {s['layout']} ({s['kernel']}): {stats_text(h['data'])}")
         fig.colorbar(im, ax=ax, shrink=0.9, label=bar_label(s["quantity"], False))
-        fig.suptitle(caption(h), fontsize=9)
         save_figure(fig, os.path.join(out, s["png"]), "png")
         plt.close(fig)
 

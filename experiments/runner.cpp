@@ -48,6 +48,8 @@ Json RunConfig::key() const {
   // bvh2 was the only layout before the axis existed: leaving it out keeps the ids, and
   // so the run files, of every experiment written before.
   if (layout != "bvh2") k["layout"] = layout;
+  // Likewise heatmaps; a run that had none is run again when they are asked for.
+  if (heatmaps) k["heatmaps"] = true;
   return k;
 }
 
@@ -152,6 +154,8 @@ std::optional<Json> earlier_result(const std::string& file, const RunConfig& c) 
 // rays through it. A failure is a result of its own.
 class ConfigMeasurer {
  public:
+  explicit ConfigMeasurer(std::string out_dir) : out_dir_(std::move(out_dir)) {}
+
   Json measure_one(const RunConfig& c) {
     try {
       if (loaded_name_ != c.scene) {
@@ -172,6 +176,9 @@ class ConfigMeasurer {
       if (!c.rays.empty() || c.layout != "bvh2") {
         EvalSpec e{c.rays, c.width, false, c.embree_native, ""};
         e.layout = c.layout;
+        // Named by the pipeline; the counts do not depend on the thread count, so the
+        // configurations of a threads sweep write the same bytes.
+        if (c.heatmaps) e.heatmap = {(fs::path(out_dir_) / "heatmaps").string(), c.pipeline, ""};
         const Pipeline p = Pipeline::parse(c.pipeline);
         add_evaluation(r, c.refit_to.empty() ? loaded_ : target_, built_->tree, e, r["build"]["threads"].get<unsigned>(),
                        p.common().ct, p.common().ci);
@@ -203,6 +210,7 @@ class ConfigMeasurer {
     return measure(m, loaded_, c.refit_to.empty() ? nullptr : &target_);
   }
 
+  std::string out_dir_;
   std::string loaded_name_, target_name_;
   Scene loaded_, target_;
   std::optional<Measured> built_;
@@ -243,7 +251,7 @@ int cmd_run(const std::string& experiment_path, const RunnerOptions& o) {
   size_t measured = 0, failed = 0;
   double measured_s = 0;
   Json results = Json::array();
-  ConfigMeasurer measurer;
+  ConfigMeasurer measurer(o.out_dir);
   for (size_t i = 0; i < mine.size(); ++i) {
     const RunConfig& c = *mine[i];
     const std::string file = (fs::path(o.out_dir) / "runs" / (c.id() + ".json")).string();

@@ -24,6 +24,7 @@ struct RunConfig {
   bool embree_native = false;
   std::string refit_to;  // animation frames: the frame this run refits to
   std::string layout = "bvh2";  // what the rays traverse, as the experiment file spells it
+  bool heatmaps = false;  // the primary rays' heatmaps into OUT/heatmaps (experiments/heatmap.hpp)
   size_t group = 0;  // configurations differing only in layout share it (one build)
 
   Json key() const;            // the identity written into each run file

@@ -4,14 +4,14 @@ usage: /usr/bin/python3 tests/check_heatmaps.py BVHLAB WORKDIR
 
 Builds a median and a binned_sah tree of cgal:bunny00 and evaluates them at 64x64 with
 --heatmap (the median one asking for shadow rays alone, so that --heatmap has to add
-the primary rays; binned_sah at 1 and 2 threads, and as bvh4). Reads every .npy with
+the primary rays; binned_sah also as bvh4 at 32x32). Reads every .npy with
 numpy.load (the honest test of bvhlab's NPY writer), checks its header, shape and
 dtype, that its counts sum to the eval JSON's means times the pixel count, that the
 sidecar says what the data holds, that total = node + triangle tests pixel for pixel,
-that the bytes do not depend on the thread count, and that the PNGs differ between
-the two trees. Then `bvhlab plot` side by side (one shared colour scale, read back from
-charts.json), with --log, and --diff; and bad input to eval and plot: exit 2, one line
-on stderr, nothing written.
+and that the PNGs differ between the two trees. Then `bvhlab plot` side by side (one
+shared colour scale, read back from charts.json), with --log, and --diff; an
+experiment's "heatmaps" (the bytes eval wrote, at another thread count); and bad input
+to eval, run and plot: exit 2, one line on stderr, nothing written.
 """
 import json
 import os
@@ -75,10 +75,10 @@ run(["eval", SCENE, "--tree", w("median.bvh"), "--rays", "shadow", "--threads", 
      "--json", w("median.json")] + FAST)
 run(["eval", SCENE, "--tree", w("binned_sah.bvh"), "--rays", "primary", "--threads", "2", "--heatmap", w("hm"),
      "--json", w("binned_sah.json")] + FAST)
-run(["eval", SCENE, "--tree", w("binned_sah.bvh"), "--rays", "primary", "--threads", "1", "--heatmap", w("hm1"),
-     "--json", w("binned_sah_t1.json")] + FAST)
+# Another layout at another width: the wide kernel's counters, and a heatmap that
+# cannot share a figure with the 64x64 ones.
 run(["eval", SCENE, "--tree", w("binned_sah.bvh"), "--rays", "primary", "--layout", "bvh4", "--heatmap",
-     w("hm4"), "--json", w("binned_sah_bvh4.json")] + FAST)
+     w("hm4"), "--json", w("binned_sah_bvh4.json")] + FAST[2:] + ["--width", "32"])
 
 median_json = json.load(open(w("median.json")))
 check(set(median_json["rays"]) == {"primary", "shadow"},
@@ -86,10 +86,10 @@ check(set(median_json["rays"]) == {"primary", "shadow"},
 
 arrays = {}
 for label, layout, d, result in [("median", "bvh2", "hm", "median.json"), ("binned_sah", "bvh2", "hm", "binned_sah.json"),
-                                 ("binned_sah", "bvh2", "hm1", "binned_sah_t1.json"),
                                  ("binned_sah", "bvh4", "hm4", "binned_sah_bvh4.json")]:
     j = json.load(open(w(result)))
     primary = j["rays"]["primary"]
+    side_px = primary["camera"]["width"]
     stem = f"{STEM_SCENE}.{label}.{layout}"
     for q in QUANTITIES:
         npy, side_path, png = (w(d, f"{stem}.{q}.{ext}") for ext in ("npy", "json", "png"))
@@ -99,12 +99,13 @@ for label, layout, d, result in [("median", "bvh2", "hm", "median.json"), ("binn
         check(magic == b"\x93NUMPY\x01\x00", f"{npy}: magic and version {magic!r}, not NPY 1.0")
         check((10 + size) % 64 == 0 and header.endswith("\n"), f"{npy}: header of {10 + size} bytes, not 64-aligned")
         a = np.load(npy, allow_pickle=False)
-        check(a.dtype == np.dtype("<u4") and a.shape == (64, 64), f"{npy}: {a.dtype.str} {a.shape}, not <u4 (64, 64)")
+        check(a.dtype == np.dtype("<u4") and a.shape == (side_px, side_px),
+              f"{npy}: {a.dtype.str} {a.shape}, not <u4 ({side_px}, {side_px})")
         check(a.size == primary["count"], f"{npy}: {a.size} pixels for {primary['count']} primary rays")
         side = json.load(open(side_path))
         for k, want in [("schema", "bvhlab.heatmap/1"), ("quantity", q), ("label", label), ("layout", layout),
                         ("pipeline", j["pipeline"]), ("kernel", primary["kernel"]), ("camera", primary["camera"]),
-                        ("width", 64), ("height", 64), ("dtype", "<u4"), ("npy", f"{stem}.{q}.npy"),
+                        ("width", side_px), ("height", side_px), ("dtype", "<u4"), ("npy", f"{stem}.{q}.npy"),
                         ("sum", int(a.sum(dtype=np.uint64))), ("max", int(a.max()))]:
             check(side.get(k) == want, f"{side_path}: {k} = {side.get(k)!r}, not {want!r}")
         check(side.get("scene", {}).get("name") == SCENE, f"{side_path}: scene {side.get('scene')}")
@@ -127,9 +128,6 @@ for label, layout, d, result in [("median", "bvh2", "hm", "median.json"), ("binn
     check(node.max() > node.min(), f"{d}/{stem}.node_tests: every pixel costs the same ({node.min()})")
 
 for q in QUANTITIES:
-    name = f"{STEM_SCENE}.binned_sah.bvh2.{q}.npy"
-    with open(w("hm", name), "rb") as f2, open(w("hm1", name), "rb") as f1:
-        check(f1.read() == f2.read(), f"{name}: the bytes at 1 and at 2 threads differ")
     pm, pb = (w("hm", f"{STEM_SCENE}.{t}.bvh2.{q}.png") for t in ("median", "binned_sah"))
     if os.path.isfile(pm) and os.path.isfile(pb):
         check(open(pm, "rb").read() != open(pb, "rb").read(), f"{q}: the median and binned_sah PNGs are the same")
@@ -165,13 +163,30 @@ run(["plot"] + npys + ["--out", w("figlog"), "--log"])
 c = {c["name"]: c for c in json.load(open(w("figlog", "charts.json")))["charts"]}.get(f"heatmaps_{STEM_SCENE}_node_tests_log")
 check(c is not None and c["colour_scale"]["scale"] == "log", "plot --log: no log-scale node_tests chart")
 
+# An experiment's "heatmaps": the same trees give the same bytes, named by the pipeline;
+# on 2 threads, where eval traced the median tree on 1, so the bytes do not depend on
+# the thread count either.
+exp = {"name": "heat", "scenes": [SCENE], "pipelines": ["median", "binned_sah"], "rays": ["primary"],
+       "primary_width": 64, "runs": 1, "threads": [2], "heatmaps": True}
+json.dump(exp, open(w("heat.json"), "w"))
+run(["run", w("heat.json"), "--out", w("exp"), "--quiet"])
+for t in ("median", "binned_sah"):
+    for q in QUANTITIES:
+        name = f"{STEM_SCENE}.{t}.bvh2.{q}"
+        with open(w("exp", "heatmaps", f"{name}.npy"), "rb") as fr, open(w("hm", f"{name}.npy"), "rb") as fe:
+            check(fr.read() == fe.read(), f"run heatmaps: {name}.npy differs from eval --heatmap's")
+        side = json.load(open(w("exp", "heatmaps", f"{name}.json")))
+        check(side["pipeline"] == t and side["label"] == t and side["tree"] is None, f"run heatmaps: {name}.json {side}")
+        check(os.path.isfile(w("exp", "heatmaps", f"{name}.png")), f"run heatmaps: {name}.png missing")
+exp["rays"] = ["diffuse"]
+json.dump(exp, open(w("heat_no_primary.json"), "w"))
+refused(["run", w("heat_no_primary.json"), "--out", w("exp2")], w("exp2"), "heatmaps", "primary")
+
 # Bad input: exit 2, one line, nothing written.
 run(["build", "proc:grid:n=20", "--builder", "median", "--tree", w("grid.bvh"), "--quiet"])
 run(["eval", "proc:grid:n=20", "--tree", w("grid.bvh"), "--heatmap", w("grid")] + FAST)
-run(["eval", SCENE, "--tree", w("median.bvh"), "--rays", "primary", "--width", "32", "--no-embree", "--exact-rays",
-     "0", "--quiet", "--heatmap", w("hm32")])
 grid = w("grid", "proc_grid_n_20.grid.bvh2.node_tests.json")
-small = w("hm32", f"{STEM_SCENE}.median.bvh2.node_tests.json")
+small = w("hm4", f"{STEM_SCENE}.binned_sah.bvh4.node_tests.json")
 refused(["plot", w("hm"), grid, "--out", w("bad1")], w("bad1"), "scenes", grid)
 refused(["plot", npys[0], small, "--out", w("bad2")], w("bad2"), "resolutions", small)
 refused(["plot", w("hm", "nothing.npy"), "--out", w("bad3")], w("bad3"), "nothing.npy")
