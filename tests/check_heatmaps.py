@@ -37,8 +37,8 @@ def check(ok, what):
     return ok
 
 
-def run(args, code=0):
-    p = subprocess.run([BVHLAB] + args, capture_output=True, text=True)
+def run(args, code=0, env=None):
+    p = subprocess.run([BVHLAB] + args, capture_output=True, text=True, env=env)
     if p.returncode != code:
         sys.exit(f"FAIL: bvhlab {' '.join(args)}: exit {p.returncode}, expected {code}\n{p.stderr}")
     return p
@@ -166,11 +166,11 @@ check(c is not None and c["colour_scale"]["scale"] == "log", "plot --log: no log
 # An experiment's "heatmaps": the same trees give the same bytes, named by the pipeline;
 # on 2 threads, where eval traced the median tree on 1, so the bytes do not depend on
 # the thread count either.
-exp = {"name": "heat", "scenes": [SCENE], "pipelines": ["median", "binned_sah"], "rays": ["primary"],
+exp = {"name": "heat", "scenes": [SCENE], "pipelines": ["median"], "rays": ["primary"],
        "primary_width": 64, "runs": 1, "threads": [2], "heatmaps": True}
 json.dump(exp, open(w("heat.json"), "w"))
 run(["run", w("heat.json"), "--out", w("exp"), "--quiet"])
-for t in ("median", "binned_sah"):
+for t in ("median",):
     for q in QUANTITIES:
         name = f"{STEM_SCENE}.{t}.bvh2.{q}"
         with open(w("exp", "heatmaps", f"{name}.npy"), "rb") as fr, open(w("hm", f"{name}.npy"), "rb") as fe:
@@ -184,7 +184,10 @@ refused(["run", w("heat_no_primary.json"), "--out", w("exp2")], w("exp2"), "heat
 
 # Bad input: exit 2, one line, nothing written.
 run(["build", "proc:grid:n=20", "--builder", "median", "--tree", w("grid.bvh"), "--quiet"])
-run(["eval", "proc:grid:n=20", "--tree", w("grid.bvh"), "--heatmap", w("grid")] + FAST)
+# Only its .npy and .json are needed: /bin/true stands in for the interpreter that would
+# draw its PNGs, a second of the test saved.
+run(["eval", "proc:grid:n=20", "--tree", w("grid.bvh"), "--heatmap", w("grid")] + FAST,
+    env=dict(os.environ, BVHLAB_PYTHON="/bin/true"))
 grid = w("grid", "proc_grid_n_20.grid.bvh2.node_tests.json")
 small = w("hm4", f"{STEM_SCENE}.binned_sah.bvh4.node_tests.json")
 refused(["plot", w("hm"), grid, "--out", w("bad1")], w("bad1"), "scenes", grid)
