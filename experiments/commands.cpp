@@ -526,9 +526,11 @@ int cmd_eval(const EvalCliOptions& o) {
         }
         std::cout << "\n";
       }
-    if (heatmap)
-      std::cout << "  heatmaps " << (std::filesystem::path(o.heatmap_dir) / heatmap_stem(scene.name, spec.heatmap.label, o.layout)).string()
+    if (heatmap) {
+      const std::string stem = heatmap_stem(scene.name, spec.heatmap.label, o.layout);
+      std::cout << "  heatmaps " << (std::filesystem::path(o.heatmap_dir) / stem).string()
                 << ".{node_tests,tri_tests,total_tests}.{npy,json,png}\n";
+    }
   }
   if (j.value("valid_hits", true) == false) throw RunFailed(scene.name + ": traversal disagrees with the reference");
   return 0;

@@ -125,8 +125,8 @@ std::vector<std::string> write_heatmaps(const HeatmapSpec& spec, const Json& j, 
   std::vector<std::string> args = sidecars;
   args.insert(args.end(), {"--out", spec.dir, "--single"});
   if (const int rc = run_plot_script(args); rc != 0)
-    throw InputError("--heatmap: the plot script could not draw the PNGs (exit " + std::to_string(rc) + "); the .npy and .json files in " +
-                     spec.dir + " are written");
+    throw InputError("--heatmap: the plot script could not draw the PNGs (exit " + std::to_string(rc) +
+                     "); the .npy and .json files in " + spec.dir + " are written");
   return sidecars;
 }
 
