@@ -491,7 +491,12 @@ int cmd_eval(const EvalCliOptions& o) {
     throw RunFailed(o.tree_in + ": the tree violates " + std::to_string(violations.size()) +
                     " invariant(s); not tracing rays through it");
   }
-  EvalSpec spec{sets, o.width, o.epo, !o.no_embree, o.debug_out};
+  EvalSpec spec;
+  spec.rays = sets;
+  spec.width = o.width;
+  spec.epo = o.epo;
+  spec.embree_native = !o.no_embree;
+  spec.debug_out = o.debug_out;
   spec.exact_rays = o.exact_rays;
   spec.camera = camera;
   spec.layout = o.layout;

@@ -174,7 +174,10 @@ class ConfigMeasurer {
       Json r = built_->result;
       if (!built_->violations.empty()) return r;  // rays through an invalid tree would measure a bug
       if (!c.rays.empty() || c.layout != "bvh2") {
-        EvalSpec e{c.rays, c.width, false, c.embree_native, ""};
+        EvalSpec e;
+        e.rays = c.rays;
+        e.width = c.width;
+        e.embree_native = c.embree_native;
         e.layout = c.layout;
         // Named by the pipeline; the counts do not depend on the thread count, so the
         // configurations of a threads sweep write the same bytes.
@@ -200,7 +203,10 @@ class ConfigMeasurer {
     m.pipeline = c.pipeline;
     m.threads = c.threads;
     m.runs = c.runs;
-    m.eval = EvalSpec{{}, c.width, c.epo, c.embree_native, ""};
+    m.eval = EvalSpec{};
+    m.eval.width = c.width;
+    m.eval.epo = c.epo;
+    m.eval.embree_native = c.embree_native;
     if (c.embree_native) {
       const Scene& on = c.refit_to.empty() ? loaded_ : target_;
       const std::string key = on.name + "|" + std::to_string(c.threads) + "|" + std::to_string(c.runs);
