@@ -408,7 +408,7 @@ TEST_CASE("bvhlab stress on a corpus subset: no crash, timeout or invariant viol
   CHECK(slurp(d + "/stress.md").find("| scene | what it tests |") == 0);
 }
 
-TEST_CASE("every builder and pass of ours: identical tree bytes for 1, 2, 8 threads and 3 runs at 10^6 triangles (10^5 under the sanitizers, slow builders once per count)",
+TEST_CASE("every builder and pass of ours: identical tree bytes for 1, 2, 8 threads and 3 runs at 10^6 triangles (10^5 under the sanitizers, slow builders and passes after binned_sah at 1 and 8 only)",
           "[robustness][determinism]") {
   // tests/test_builders.cpp holds every builder to this on scenes up to 120k
   // triangles; at 10^6 the parallel paths split deeper (more subtree tasks, parallel
@@ -420,18 +420,23 @@ TEST_CASE("every builder and pass of ours: identical tree bytes for 1, 2, 8 thre
 #endif
   const uint64_t h = scene_hash(s);
   std::vector<std::string> pipelines = Registry::instance().builder_names();
+  // Each pass after a Morton tree (lbvh) at every count, and after a top-down SAH tree
+  // (binned_sah) at 1 and 8 threads only: reinsert after binned_sah alone took a minute
+  // of five runs.
   for (const std::string& pass : Registry::instance().pass_names()) {
-    pipelines.push_back("binned_sah+" + pass);
     pipelines.push_back("lbvh+" + pass);
+    pipelines.push_back("binned_sah+" + pass);
   }
   for (const std::string& p : pipelines) {
     const RegistryEntry& builder = *Registry::instance().find(split_stage(split_pipeline_stages(p)[0]).first);
     // Embree's builders are references, not held to bvhlab's rule: test_builders.cpp
     // reports their differences at 120k triangles. The slow ones of ours (seconds per
     // build here; sbvh's spatial search on these overlapping triangles) run each thread
-    // count once; test_builders.cpp repeats them at smaller sizes.
+    // against 1 thread once, at 8 threads (more tasks than cores, so the most ways the
+    // work is split); test_builders.cpp repeats them at 1, 2 and 8 at smaller sizes.
     if (builder.reference) continue;
-    const std::vector<unsigned> counts = builder.slow ? std::vector<unsigned>{2u, 8u} : std::vector<unsigned>{1u, 2u, 8u, 2u, 8u};
+    const bool once = builder.slow || p.rfind("binned_sah+", 0) == 0;
+    const std::vector<unsigned> counts = once ? std::vector<unsigned>{8u} : std::vector<unsigned>{1u, 2u, 8u, 2u, 8u};
     const auto t0 = std::chrono::steady_clock::now();
     INFO(p);
     const std::string first = encode_tree(build(p, s, 1), s.triangle_count(), h);
