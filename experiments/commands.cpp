@@ -238,7 +238,7 @@ LayoutTracer make_layout(Json& j, const Scene& scene, const Tree& tree, const Ev
 }  // namespace
 
 void add_evaluation(Json& j, const Scene& scene, const Tree& tree, const EvalSpec& spec, unsigned threads, float ct,
-                    float ci) {
+                    float ci, EvalResult* kept) {
   if (spec.epo) {
     Executor exec(threads);
     const auto t0 = std::chrono::steady_clock::now();
@@ -257,7 +257,8 @@ void add_evaluation(Json& j, const Scene& scene, const Tree& tree, const EvalSpe
   eo.threads = threads;
   eo.embree_native = spec.embree_native;
   if (j.contains("embree_native")) eo.embree_build_runs = 0;  // measure() timed them
-  const EvalResult r = evaluate(scene, tree, spec.rays, eo, lt.tracer.get());
+  eo.keep_counts = kept != nullptr;
+  EvalResult r = evaluate(scene, tree, spec.rays, eo, lt.tracer.get());
 
   Json rays = Json::object(), debug = Json::object();
   size_t disagreeing = 0, disagreeing_exact = 0;
@@ -285,6 +286,7 @@ void add_evaluation(Json& j, const Scene& scene, const Tree& tree, const EvalSpe
   if (disagreeing)
     std::cerr << "bvhlab: warning: " << disagreeing << " ray(s) disagree with the reference on " << scene.name << listed
               << "\n";
+  if (kept) *kept = std::move(r);
 }
 
 std::vector<std::string> split_list(const std::string& s) {
@@ -446,6 +448,33 @@ int cmd_build(const BuildOptions& o) {
 
 namespace bvhlab {
 
+EvalRun eval_tree(const Scene& scene, const Tree& tree, const std::string& pipeline, const Json& tree_name,
+                  const EvalSpec& spec, unsigned threads, float ct, float ci, EvalResult* kept) {
+  EvalRun run;
+  run.violations = check_tree(tree, scene);
+  Executor exec(threads);
+  Json& j = run.result;
+  j["schema"] = kResultSchema;
+  j["tool"] = tool_json(exec);
+  j["scene"] = scene_json(scene);
+  if (auto lod = lod_json(scene, exec)) j["scene"]["lod"] = std::move(*lod);  // @lod=R scenes only
+  j["pipeline"] = pipeline;
+  j["config"] = Json{{"tree", tree_name}, {"ct", ct}, {"ci", ci}};
+  j["build"] = {{"time_ms", {{"median", 0.0}, {"min", 0.0}, {"max", 0.0}}},
+                {"runs", 0},
+                {"threads", exec.threads()},
+                {"memory_bytes", tree_memory_bytes(tree)}};
+  add_tree_metrics(j, scene, tree, ct, ci);
+  j["valid"] = run.violations.empty();
+  if (!run.violations.empty()) {
+    j["violations"] = run.violations;
+    return run;
+  }
+  add_evaluation(j, scene, tree, spec, exec.threads(), ct, ci, kept);
+  j["build"]["peak_rss_bytes"] = peak_rss_bytes();
+  return run;
+}
+
 int cmd_eval(const EvalCliOptions& o) {
   const std::vector<std::string> sets = split_list(o.rays);
   const CameraKind camera = parse_camera(o.camera);  // before the scene: a typo costs nothing
@@ -454,36 +483,19 @@ int cmd_eval(const EvalCliOptions& o) {
   const Scene scene = load_scene(o.scene, o.quiet);
   const TreeFile f = read_tree(o.tree_in);
   expect_tree_matches(f, scene, o.tree_in);
-  const auto violations = check_tree(f.tree, scene);
-  Executor exec(o.threads);
-
-  Json j;
-  j["schema"] = kResultSchema;
-  j["tool"] = tool_json(exec);
-  j["scene"] = scene_json(scene);
-  if (auto lod = lod_json(scene, exec)) j["scene"]["lod"] = std::move(*lod);  // @lod=R scenes only
-  j["pipeline"] = "file:" + o.tree_in;
-  j["config"] = Json{{"tree", o.tree_in}, {"ct", o.ct}, {"ci", o.ci}};
-  j["build"] = {{"time_ms", {{"median", 0.0}, {"min", 0.0}, {"max", 0.0}}},
-                {"runs", 0},
-                {"threads", exec.threads()},
-                {"memory_bytes", tree_memory_bytes(f.tree)}};
-  add_tree_metrics(j, scene, f.tree, o.ct, o.ci);
-  j["valid"] = violations.empty();
-  if (!violations.empty()) {
-    j["violations"] = violations;
-    if (!o.json_out.empty()) write_json(o.json_out, j);
-    for (const auto& v : violations) std::cerr << "  " << v << "\n";
-    throw RunFailed(o.tree_in + ": the tree violates " + std::to_string(violations.size()) +
-                    " invariant(s); not tracing rays through it");
-  }
   EvalSpec spec{sets, o.width, o.epo, !o.no_embree, o.debug_out};
   spec.exact_rays = o.exact_rays;
   spec.camera = camera;
   spec.layout = o.layout;
   spec.kernel = o.kernel;
-  add_evaluation(j, scene, f.tree, spec, exec.threads(), o.ct, o.ci);
-  j["build"]["peak_rss_bytes"] = peak_rss_bytes();
+  const EvalRun run = eval_tree(scene, f.tree, "file:" + o.tree_in, o.tree_in, spec, o.threads, o.ct, o.ci);
+  const Json& j = run.result;
+  if (!run.violations.empty()) {
+    if (!o.json_out.empty()) write_json(o.json_out, j);
+    for (const auto& v : run.violations) std::cerr << "  " << v << "\n";
+    throw RunFailed(o.tree_in + ": the tree violates " + std::to_string(run.violations.size()) +
+                    " invariant(s); not tracing rays through it");
+  }
   if (!o.json_out.empty()) write_json(o.json_out, j);
   if (!o.quiet && o.json_out != "-") {
     std::cout << scene.name << "  " << o.tree_in << "  SAH " << std::fixed << std::setprecision(3)

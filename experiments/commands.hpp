@@ -9,6 +9,7 @@
 #include "core/scene.hpp"
 #include "core/tree.hpp"
 #include "experiments/report.hpp"
+#include "traversal/eval.hpp"
 #include "traversal/exact.hpp"
 #include "traversal/rays.hpp"
 
@@ -62,8 +63,23 @@ Json embree_native_builds(const Scene& scene, unsigned threads, unsigned runs);
 
 // Adds sah/tree/epo/rays/embree_native for an existing tree to `j`.
 void add_tree_metrics(Json& j, const Scene& scene, const Tree& tree, float ct, float ci);
+// `kept`, where given, receives the evaluation with every ray's counters (keep_counts).
 void add_evaluation(Json& j, const Scene& scene, const Tree& tree, const EvalSpec& spec, unsigned threads, float ct,
-                    float ci);
+                    float ci, EvalResult* kept = nullptr);
+
+// The result JSON of `bvhlab eval` for a tree that fits `scene` (expect_tree_matches):
+// `pipeline` as the result names it ("file:" + the tree file for the CLI), `tree` the
+// value of config.tree. When the tree violates an invariant, the result says so (valid:
+// false, violations) and holds no rays; else add_evaluation's blocks, `kept` as there.
+struct EvalRun {
+  Json result;
+  std::vector<std::string> violations;
+};
+EvalRun eval_tree(const Scene& scene, const Tree& tree, const std::string& pipeline, const Json& tree_name,
+                  const EvalSpec& spec, unsigned threads, float ct, float ci, EvalResult* kept = nullptr);
+
+// `bvhlab builders --json` (bvhlab.builders/1): the registry's stages, and the layouts.
+Json builders_json();
 
 struct BuildOptions {
   std::string scene;

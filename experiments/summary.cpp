@@ -226,17 +226,19 @@ class Table {
 
 void print_summary(const Json& results, std::ostream& os, bool markdown) { Table(results, markdown).print(os); }
 
-int cmd_summary(const std::string& path, SummaryFormat format) {
-  const Json j = read_json_file(path);
-  const auto print = [&](const Json& results) {
-    if (format == SummaryFormat::csv) std::cout << results_csv(results);
-    else print_summary(results, std::cout, format == SummaryFormat::markdown);
-    return 0;
-  };
-  if (j.is_object() && j.value("schema", "") == kResultsSchema) return print(j["results"]);
-  if (j.is_object() && j.value("schema", "") == kResultSchema) return print(Json::array({j}));
+Json results_of_file(const std::string& path) {
+  Json j = read_json_file(path);
+  if (j.is_object() && j.value("schema", "") == kResultsSchema) return std::move(j["results"]);
+  if (j.is_object() && j.value("schema", "") == kResultSchema) return Json::array({std::move(j)});
   throw InputError(path + ": neither a " + std::string(kResultsSchema) + " file (bvhlab run) nor a " +
                    std::string(kResultSchema) + " result (bvhlab build/eval --json)");
+}
+
+int cmd_summary(const std::string& path, SummaryFormat format) {
+  const Json results = results_of_file(path);
+  if (format == SummaryFormat::csv) std::cout << results_csv(results);
+  else print_summary(results, std::cout, format == SummaryFormat::markdown);
+  return 0;
 }
 
 }  // namespace bvhlab

@@ -21,6 +21,10 @@ enum class SummaryFormat { text, markdown, csv };
 // `bvhlab summary FILE [--markdown | --csv]`: FILE is a results.json of `run`/`merge`,
 // or one result object as `build --json` and `eval --json` write it. csv: the results
 // flattened as results.csv holds them (results_csv.hpp), one row per result.
+// The results of such a FILE as one array: a results.json's "results", or the one result.
+// InputError for anything else.
+Json results_of_file(const std::string& path);
+
 int cmd_summary(const std::string& path, SummaryFormat format = SummaryFormat::text);
 
 }  // namespace bvhlab

@@ -6,6 +6,7 @@
 #include "builders/builder.hpp"
 #include "builders/collapse_wide.hpp"
 #include "experiments/cli/common.hpp"
+#include "experiments/commands.hpp"
 #include "experiments/report.hpp"
 
 namespace bvhlab::cli {
@@ -40,9 +41,7 @@ Json layouts_json() {
 
 int print_builders(bool json) {
   if (json) {
-    Json j = Registry::instance().to_json();
-    j["layouts"] = layouts_json();
-    write_json("-", j);
+    write_json("-", builders_json());
     return 0;
   }
   for (const RegistryEntry& e : Registry::instance().entries()) {
@@ -57,6 +56,20 @@ int print_builders(bool json) {
 }
 
 }  // namespace
+
+}  // namespace bvhlab::cli
+
+namespace bvhlab {
+
+Json builders_json() {
+  Json j = Registry::instance().to_json();
+  j["layouts"] = cli::layouts_json();
+  return j;
+}
+
+}  // namespace bvhlab
+
+namespace bvhlab::cli {
 
 void add_builders(Commands& c) {
   c.add_with_flag("builders", "every builder and pass, and every layout, with its parameters and defaults", "--json",
