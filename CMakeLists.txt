@@ -11,6 +11,10 @@ endif()
 
 option(BVHLAB_TESTS "Build the Catch2 test suite" ON)
 
+# The Python module is a shared object that links the same static libraries as the
+# executable, so all of them are position-independent; built once, not twice.
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+
 set(CGAL_DO_NOT_WARN_ABOUT_CMAKE_BUILD_TYPE TRUE)
 find_package(CGAL REQUIRED)                 # exact predicates/constructions, Hausdorff distance
 find_package(embree 3 REQUIRED)             # rtcBuildBVH builders and the native baseline
@@ -42,6 +46,9 @@ target_include_directories(bvhlab_options INTERFACE ${CMAKE_SOURCE_DIR} ${CMAKE_
 # SIMD kernel on giving the scalar kernel's bits; GCC fuses intrinsics and plain code
 # alike wherever the target has FMA (the AVX-512 kernel's target pragma, -march=native).
 target_compile_options(bvhlab_options INTERFACE -Wall -Wextra -ffp-contract=off)
+# -fPIC alone lets a global function be interposed at load time, which stops GCC from
+# inlining it into its callers; nobody interposes bvhlab's functions.
+target_compile_options(bvhlab_options INTERFACE -fno-semantic-interposition)
 target_compile_definitions(bvhlab_options INTERFACE BVHLAB_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 # Set by the asan preset: tests trim their sizes under the sanitizers' slowdown.
 if(BVHLAB_SANITIZED)
