@@ -10,6 +10,7 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
 endif()
 
 option(BVHLAB_TESTS "Build the Catch2 test suite" ON)
+option(BVHLAB_PYTHON "Build the Python module bvhlab (python/, pybind11)" ON)
 
 # The Python module is a shared object that links the same static libraries as the
 # executable, so all of them are position-independent; built once, not twice.
@@ -83,6 +84,12 @@ bvhlab_folder_library(bvhlab_experiments experiments bvhlab_core bvhlab_datasets
 add_executable(bvhlab experiments/main.cpp)
 target_link_libraries(bvhlab PRIVATE bvhlab_experiments)
 install(TARGETS bvhlab RUNTIME DESTINATION bin)
+
+# An ASan-instrumented extension cannot load into an uninstrumented python: the module
+# and its tests are left out of the sanitized build (the release suite covers them).
+if(BVHLAB_PYTHON AND NOT BVHLAB_SANITIZED)
+  add_subdirectory(python)
+endif()
 
 if(BVHLAB_TESTS)
   find_package(Catch2 2 REQUIRED)

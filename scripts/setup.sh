@@ -4,6 +4,7 @@ set -euo pipefail
 packages=(build-essential cmake pkg-config git libcgal-dev libembree-dev libopenmesh-dev libtbb-dev
           nlohmann-json3-dev catch2 libcli11-dev libcgal-demo python3-matplotlib python3-jsonschema
           python3-pandas                                # tests: results.csv read back with pandas
+          pybind11-dev python3-pybind11 python3-pytest python3-numpy   # the Python module bvhlab and its tests
           slurmctld slurmd slurm-client munge)          # tests: scripts/slurm_sweep.sh on a one-node cluster
 missing=()
 for p in "${packages[@]}"; do

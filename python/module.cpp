@@ -1,0 +1,361 @@
+// The compiled half of the Python module bvhlab (docs/python.md): scenes, builds, trees
+// and evaluations over the same library calls as the CLI; bvhlab/__init__.py wraps it.
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <filesystem>
+#include <limits>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "builders/builder.hpp"
+#include "builders/collapse_wide.hpp"
+#include "core/error.hpp"
+#include "core/scene.hpp"
+#include "core/tree.hpp"
+#include "core/tree_io.hpp"
+#include "datasets/scenes.hpp"
+#include "experiments/commands.hpp"
+#include "experiments/report.hpp"
+#include "experiments/results_csv.hpp"
+#include "experiments/summary.hpp"
+#include "metrics/sah.hpp"
+#include "traversal/eval.hpp"
+#include "traversal/exact.hpp"
+#include "traversal/rays.hpp"
+#include "traversal/traverse_wide.hpp"
+
+namespace py = pybind11;
+
+namespace bvhlab {
+namespace {
+
+using ScenePtr = std::shared_ptr<const Scene>;
+
+// pybind11 passes None as an empty holder.
+const Scene& need(const ScenePtr& s, const char* what) {
+  if (!s) throw InputError(std::string(what) + ": expected a bvhlab.Scene, got None");
+  return *s;
+}
+
+// A tree with what it belongs to. The scene is shared, so a tree keeps its scene alive
+// however the Python objects are dropped; the node and reference arrays handed out
+// are views whose base is the PyTree, so they keep it alive in turn.
+struct PyTree {
+  TreeFile file;              // the tree, and the scene count and hash it was built for
+  ScenePtr scene;
+  std::string pipeline;       // the result's "pipeline": the pipeline text, or file:PATH
+  Json tree_name;             // config.tree of an evaluation: the file read, or null
+  uint32_t max_leaf_size = 0;  // 0: unknown (a tree read from a file)
+  float ct = 1.f, ci = 1.f;
+  std::string layout = "bvh2";
+  Json result;                // build's result JSON; null for a tree read from a file
+};
+
+py::object to_python(const Json& j) { return py::module_::import("json").attr("loads")(j.dump()); }
+
+// numpy's view of Node (core/tree.hpp, docs/tree-format.md): 32 bytes each.
+py::dtype node_dtype() {
+  py::dict d;
+  d["names"] = py::make_tuple("min", "max", "first", "count");
+  d["formats"] = py::make_tuple(py::make_tuple("<f4", 3), py::make_tuple("<f4", 3), "<u4", "<u4");
+  d["offsets"] = py::make_tuple(offsetof(Node, bounds) + offsetof(Aabb, min), offsetof(Node, bounds) + offsetof(Aabb, max),
+                                offsetof(Node, first), offsetof(Node, count));
+  d["itemsize"] = sizeof(Node);
+  return py::dtype::from_args(d);
+}
+
+void read_only(py::array& a) { a.attr("setflags")(py::arg("write") = false); }
+
+// A view of memory owned by `base`: read-only, as a tree or a scene never changes once
+// made (a traversal trusts the indices check_tree and read_tree verified).
+py::array view(py::dtype dt, std::vector<py::ssize_t> shape, std::vector<py::ssize_t> strides, const void* ptr,
+               py::handle base) {
+  py::array a(std::move(dt), std::move(shape), std::move(strides), ptr, base);
+  read_only(a);
+  return a;
+}
+
+template <class T>
+void read_vertices(const py::array& a, std::vector<Vec3>& out) {
+  auto v = a.unchecked<T, 2>();
+  out.resize(size_t(v.shape(0)));
+  for (py::ssize_t i = 0; i < v.shape(0); ++i) out[size_t(i)] = Vec3{float(v(i, 0)), float(v(i, 1)), float(v(i, 2))};
+}
+
+template <class T>
+void read_triangles(const py::array& a, const std::vector<Vec3>& verts, std::vector<Triangle>& out) {
+  auto t = a.unchecked<T, 2>();
+  out.resize(size_t(t.shape(0)));
+  for (py::ssize_t i = 0; i < t.shape(0); ++i) {
+    int64_t idx[3];
+    for (int k = 0; k < 3; ++k) {
+      idx[k] = int64_t(t(i, k));
+      if (idx[k] < 0 || uint64_t(idx[k]) >= verts.size())
+        throw InputError("triangles[" + std::to_string(i) + ", " + std::to_string(k) + "] = " + std::to_string(idx[k]) +
+                         ": not a vertex index (0.." + std::to_string(verts.size()) + "-1)");
+    }
+    out[size_t(i)] = Triangle{verts[size_t(idx[0])], verts[size_t(idx[1])], verts[size_t(idx[2])]};
+  }
+}
+
+void expect_n_by_3(const py::array& a, const char* what) {
+  if (a.ndim() != 2 || a.shape(1) != 3)
+    throw InputError(std::string(what) + ": expected an N x 3 array, got shape " + py::str(py::object(a.attr("shape"))).cast<std::string>());
+}
+
+ScenePtr scene_from_arrays(const py::object& vertices_in, const py::object& triangles_in, const std::string& name) {
+  const py::array vertices = py::array::ensure(vertices_in), triangles = py::array::ensure(triangles_in);
+  if (!vertices || !triangles) throw InputError("vertices and triangles must be numpy arrays (or convertible to them)");
+  expect_n_by_3(vertices, "vertices");
+  expect_n_by_3(triangles, "triangles");
+  std::vector<Vec3> verts;
+  const py::dtype vd = vertices.dtype(), td = triangles.dtype();
+  if (vd.equal(py::dtype::of<float>())) read_vertices<float>(vertices, verts);
+  else if (vd.equal(py::dtype::of<double>())) read_vertices<double>(vertices, verts);
+  else throw InputError("vertices: dtype " + py::str(py::object(vd)).cast<std::string>() + ", expected float32 or float64");
+  if (triangles.shape(0) >= py::ssize_t(std::numeric_limits<uint32_t>::max()))
+    throw InputError("triangles: " + std::to_string(triangles.shape(0)) + " rows; a scene holds fewer than 2^32");
+  auto s = std::make_shared<Scene>();
+  s->name = name;
+  if (td.equal(py::dtype::of<int32_t>())) read_triangles<int32_t>(triangles, verts, s->triangles);
+  else if (td.equal(py::dtype::of<int64_t>())) read_triangles<int64_t>(triangles, verts, s->triangles);
+  else throw InputError("triangles: dtype " + py::str(py::object(td)).cast<std::string>() + ", expected int32 or int64");
+  s->classify();
+  return s;
+}
+
+std::vector<std::string> ray_list(const py::object& rays) {
+  if (py::isinstance<py::str>(rays)) return split_list(rays.cast<std::string>());
+  return rays.cast<std::vector<std::string>>();
+}
+
+PyTree make_tree(Tree tree, ScenePtr scene) {
+  PyTree t;
+  t.file.triangle_count = scene->triangle_count();
+  t.file.scene_hash = scene_hash(*scene);
+  t.file.tree = std::move(tree);
+  t.scene = std::move(scene);
+  return t;
+}
+
+PyTree build(ScenePtr scene, const std::string& pipeline_text, unsigned threads, const std::optional<std::string>& layout,
+             ScenePtr refit_to) {
+  need(scene, "scene");
+  const Pipeline pipeline = Pipeline::parse(pipeline_text);
+  MeasureSpec spec;
+  spec.pipeline = pipeline_text;
+  spec.threads = threads;
+  spec.eval.layout = layout.value_or("bvh2");
+  Layout::parse(spec.eval.layout);
+  Measured m;
+  {
+    py::gil_scoped_release nogil;
+    m = measure(spec, *scene, refit_to.get());
+  }
+  PyTree t = make_tree(std::move(m.tree), refit_to ? refit_to : scene);
+  t.pipeline = pipeline_text;
+  t.tree_name = nullptr;
+  t.max_leaf_size = pipeline.common().max_leaf_size;
+  t.ct = pipeline.common().ct;
+  t.ci = pipeline.common().ci;
+  t.layout = spec.eval.layout;
+  t.result = std::move(m.result);
+  return t;
+}
+
+PyTree read_tree_file(const std::string& path, ScenePtr scene) {
+  need(scene, "scene");
+  TreeFile f;
+  {
+    py::gil_scoped_release nogil;
+    f = read_tree(path);
+    expect_tree_matches(f, *scene, path);
+  }
+  PyTree t;
+  t.file = std::move(f);
+  t.scene = std::move(scene);
+  t.pipeline = "file:" + path;
+  t.tree_name = path;
+  return t;
+}
+
+struct CountsOwner {
+  std::vector<RayCounters> counters;
+};
+
+// evaluate()'s two halves for bvhlab/__init__.py: the result dict, and per ray set its
+// node_tests / tri_tests / node_visits as strided views over one kept counter array.
+py::tuple evaluate_tree(ScenePtr scene, const PyTree& tree, const py::object& rays, unsigned width, unsigned threads,
+                        bool embree_native, bool epo, uint32_t exact_rays, const std::string& camera,
+                        const std::optional<std::string>& layout_in, const std::string& kernel,
+                        std::optional<float> ct, std::optional<float> ci, const std::string& debug_out) {
+  need(scene, "scene");
+  if (width < 1 || width > 8192) throw InputError("width " + std::to_string(width) + ": expected 1..8192");
+  EvalSpec spec;
+  spec.rays = ray_list(rays);
+  spec.width = width;
+  spec.epo = epo;
+  spec.embree_native = embree_native;
+  spec.debug_out = debug_out;
+  spec.exact_rays = exact_rays;
+  spec.camera = parse_camera(camera);
+  spec.layout = layout_in.value_or(tree.layout);
+  spec.kernel = kernel;
+  const Layout layout = Layout::parse(spec.layout);
+  if (layout.config.width != 2) pick_kernel(int(layout.config.width), spec.kernel);
+  const std::string what = tree.tree_name.is_string() ? tree.tree_name.get<std::string>() : "tree (" + tree.pipeline + ")";
+  expect_tree_matches(tree.file, *scene, what);
+  EvalResult kept;
+  EvalRun run;
+  {
+    py::gil_scoped_release nogil;
+    run = eval_tree(*scene, tree.file.tree, tree.pipeline, tree.tree_name, spec, threads, ct.value_or(tree.ct),
+                    ci.value_or(tree.ci), &kept);
+  }
+  if (!run.violations.empty())
+    throw RunFailed(what + ": the tree violates " + std::to_string(run.violations.size()) +
+                    " invariant(s); not tracing rays through it");
+  if (run.result.value("valid_hits", true) == false)
+    throw RunFailed(scene->name + ": traversal disagrees with the reference");
+  py::dict counts;
+  for (RaySetEval& s : kept.rays) {
+    auto* owner = new CountsOwner{std::move(s.counters)};
+    py::capsule base(owner, [](void* p) { delete static_cast<CountsOwner*>(p); });
+    const auto n = py::ssize_t(owner->counters.size());
+    const py::ssize_t stride = sizeof(RayCounters);
+    const char* p = reinterpret_cast<const char*>(owner->counters.data());
+    py::dict set;
+    set["node_tests"] = view(py::dtype::of<uint32_t>(), {n}, {stride}, p + offsetof(RayCounters, node_tests), base);
+    set["tri_tests"] = view(py::dtype::of<uint32_t>(), {n}, {stride}, p + offsetof(RayCounters, tri_tests), base);
+    set["node_visits"] = view(py::dtype::of<uint32_t>(), {n}, {stride}, p + offsetof(RayCounters, node_visits), base);
+    counts[py::str(s.name)] = set;
+  }
+  return py::make_tuple(to_python(run.result), counts);
+}
+
+std::string results_csv_text(const std::string& path) {
+  std::error_code ec;
+  const bool dir = std::filesystem::is_directory(path, ec);
+  return results_csv(results_of_file(dir ? (std::filesystem::path(path) / "results.json").string() : path));
+}
+
+}  // namespace
+}  // namespace bvhlab
+
+PYBIND11_MODULE(_bvhlab, m) {
+  using namespace bvhlab;
+  m.doc() = "bvhlab's compiled core; import bvhlab instead (docs/python.md)";
+
+  // The CLI's exit 2 (bad input) is ValueError, its exit 1 (a failed run, a broken
+  // invariant) RuntimeError; the message is the line the CLI prints after "bvhlab: ...: ".
+  py::register_exception_translator([](std::exception_ptr p) {
+    try {
+      if (p) std::rethrow_exception(p);
+    } catch (const InputError& e) {
+      PyErr_SetString(PyExc_ValueError, e.what());
+    } catch (const RunFailed& e) {
+      PyErr_SetString(PyExc_RuntimeError, e.what());
+    } catch (const InternalError& e) {
+      PyErr_SetString(PyExc_RuntimeError, e.what());
+    } catch (const OutOfMemory& e) {
+      PyErr_SetString(PyExc_MemoryError, e.what());
+    }
+  });
+
+  py::class_<Scene, std::shared_ptr<Scene>>(m, "Scene")
+      .def_property_readonly("name", [](const Scene& s) { return s.name; })
+      .def_property_readonly("triangle_count", &Scene::triangle_count)
+      .def_property_readonly("included_count", &Scene::included_count)
+      .def_property_readonly("hash", [](const Scene& s) { return hash_hex(scene_hash(s)); })
+      .def_property_readonly("excluded", [](const Scene& s) { return s.excluded; })
+      .def_property_readonly("triangles",
+                             [](py::object self) {
+                               const Scene& s = self.cast<const Scene&>();
+                               return view(py::dtype::of<float>(), {py::ssize_t(s.triangles.size()), 3, 3},
+                                           {py::ssize_t(sizeof(Triangle)), py::ssize_t(sizeof(Vec3)), py::ssize_t(sizeof(float))},
+                                           s.triangles.data(), self);
+                             })
+      .def("__len__", &Scene::triangle_count)
+      .def("__repr__", [](const Scene& s) {
+        return "<bvhlab.Scene " + s.name + ": " + std::to_string(s.triangle_count()) + " triangles>";
+      });
+
+  py::class_<PyTree>(m, "Tree")
+      .def_property_readonly("scene", [](const PyTree& t) { return std::const_pointer_cast<Scene>(t.scene); })
+      .def_property_readonly("pipeline", [](const PyTree& t) { return t.pipeline; })
+      .def_property_readonly("layout", [](const PyTree& t) { return t.layout; })
+      .def_property_readonly("spatial_splits", [](const PyTree& t) { return t.file.tree.spatial_splits; })
+      .def_property_readonly("result", [](const PyTree& t) { return t.result.is_null() ? py::object(py::none()) : to_python(t.result); })
+      .def_property_readonly("layout_stats", [](const PyTree& t) {
+        return t.result.contains("layout") ? to_python(t.result["layout"]) : py::object(py::none());
+      })
+      .def_property_readonly("nodes",
+                             [](py::object self) {
+                               const PyTree& t = self.cast<const PyTree&>();
+                               return view(node_dtype(), {py::ssize_t(t.file.tree.nodes.size())}, {py::ssize_t(sizeof(Node))},
+                                           t.file.tree.nodes.data(), self);
+                             })
+      .def_property_readonly("refs",
+                             [](py::object self) {
+                               const PyTree& t = self.cast<const PyTree&>();
+                               return view(py::dtype::of<uint32_t>(), {py::ssize_t(t.file.tree.refs.size())},
+                                           {py::ssize_t(sizeof(uint32_t))}, t.file.tree.refs.data(), self);
+                             })
+      .def("sah",
+           [](const PyTree& t, std::optional<float> ct, std::optional<float> ci) {
+             return sah_cost(t.file.tree, ct.value_or(t.ct), ci.value_or(t.ci)).cost;
+           },
+           py::arg("ct") = py::none(), py::arg("ci") = py::none())
+      .def("check",
+           [](const PyTree& t) {
+             py::gil_scoped_release nogil;
+             return check_tree(t.file.tree, *t.scene, t.max_leaf_size);
+           })
+      .def("write",
+           [](const PyTree& t, const std::string& path) {
+             py::gil_scoped_release nogil;
+             write_file_atomic(path, encode_tree(t.file.tree, t.file.triangle_count, t.file.scene_hash));
+           },
+           py::arg("path"))
+      .def("__repr__", [](const PyTree& t) {
+        return "<bvhlab.Tree " + t.pipeline + " on " + t.scene->name + ": " + std::to_string(t.file.tree.nodes.size()) +
+               " nodes, " + std::to_string(t.file.tree.refs.size()) + " refs>";
+      });
+
+  m.def("scene",
+        [](const std::string& name, bool quiet) {
+          py::gil_scoped_release nogil;
+          return std::make_shared<Scene>(load_scene(name, quiet));
+        },
+        py::arg("name"), py::arg("quiet") = true);
+  m.def("scene_from_arrays", &scene_from_arrays, py::arg("vertices"), py::arg("triangles"), py::arg("name") = "arrays");
+  m.def("build",
+        [](std::shared_ptr<Scene> scene, const std::string& pipeline, unsigned threads,
+           const std::optional<std::string>& layout, std::shared_ptr<Scene> refit_to) {
+          return build(std::move(scene), pipeline, threads, layout, std::move(refit_to));
+        },
+        py::arg("scene"), py::arg("pipeline"), py::arg("threads") = 0, py::arg("layout") = py::none(),
+        py::arg("refit_to") = py::none());
+  m.def("read_tree",
+        [](const std::string& path, std::shared_ptr<Scene> scene) { return read_tree_file(path, std::move(scene)); },
+        py::arg("path"), py::arg("scene"));
+  m.def("evaluate",
+        [](std::shared_ptr<Scene> scene, const PyTree* tree, const py::object& rays, unsigned width, unsigned threads,
+           bool embree_native, bool epo, uint32_t exact_rays, const std::string& camera,
+           const std::optional<std::string>& layout, const std::string& kernel, std::optional<float> ct,
+           std::optional<float> ci, const std::string& debug_out) {
+          if (!tree) throw InputError("tree: expected a bvhlab.Tree, got None");
+          return evaluate_tree(std::move(scene), *tree, rays, width, threads, embree_native, epo, exact_rays, camera, layout,
+                               kernel, ct, ci, debug_out);
+        },
+        py::arg("scene"), py::arg("tree"), py::arg("rays"), py::arg("width"), py::arg("threads"),
+        py::arg("embree_native"), py::arg("epo"), py::arg("exact_rays"), py::arg("camera"), py::arg("layout"),
+        py::arg("kernel"), py::arg("ct"), py::arg("ci"), py::arg("debug_out"));
+  m.def("builders", [] { return to_python(builders_json()); });
+  m.def("results_csv", &results_csv_text, py::arg("path"));
+  m.attr("default_exact_rays") = kDefaultExactSample;
+}
