@@ -25,3 +25,19 @@ add_test(NAME "slurm_sweep.sh runs a 2-task array on a local Slurm cluster with 
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm_sweep_test.sh $<TARGET_FILE:bvhlab> ${CMAKE_SOURCE_DIR})
 set_tests_properties("results.csv read with pandas equals results.json"
                      "slurm_sweep.sh runs a 2-task array on a local Slurm cluster with a requeue and merges it" PROPERTIES TIMEOUT 300)
+
+# The Python module (python/, docs/python.md) against the CLI, with pytest through
+# Debian's interpreter; not in the sanitized build, which has no module.
+if(TARGET _bvhlab)
+  set(_pyenv "PYTHONPATH=${CMAKE_BINARY_DIR}/python" "BVHLAB_BINARY=$<TARGET_FILE:bvhlab>" "MPLBACKEND=Agg")
+  add_test(NAME "python: the bvhlab module agrees with the CLI (pytest)"
+           COMMAND /usr/bin/python3 -m pytest -q -p no:cacheprovider --basetemp=${CMAKE_CURRENT_BINARY_DIR}/scratch_pytest
+                   ${CMAKE_CURRENT_SOURCE_DIR}/test_python_module.py)
+  add_test(NAME "python: docs/python.md example builds and charts three trees"
+           COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/docs/examples/python_three_trees.py
+                   ${CMAKE_CURRENT_BINARY_DIR}/scratch_python_example)
+  set_tests_properties("python: the bvhlab module agrees with the CLI (pytest)"
+                       "python: docs/python.md example builds and charts three trees"
+                       PROPERTIES ENVIRONMENT "${_pyenv}" TIMEOUT 300)
+  add_dependencies(bvhlab_tests bvhlab_python)
+endif()

@@ -1,0 +1,292 @@
+"""The Python module bvhlab against the bvhlab command on the same inputs (ctest, pytest).
+
+usage: BVHLAB_BINARY=build/release/bvhlab PYTHONPATH=build/release/python \
+       /usr/bin/python3 -m pytest tests/test_python_module.py
+"""
+import gc
+import json
+import os
+import subprocess
+import threading
+import time
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import bvhlab
+
+BVHLAB = os.environ.get("BVHLAB_BINARY", "build/release/bvhlab")
+SCENE = "proc:random:n=3000"
+
+
+def cli(*args, ok=True):
+    p = subprocess.run([BVHLAB, *args], capture_output=True, text=True)
+    if ok:
+        assert p.returncode == 0, f"bvhlab {' '.join(args)} exited {p.returncode}:\n{p.stdout}{p.stderr}"
+    return p
+
+
+def cli_error(*args):
+    """The one line the CLI prints for bad input, without its 'bvhlab: error: ' prefix."""
+    p = cli(*args, ok=False)
+    assert p.returncode == 2, p.stderr
+    line = p.stderr.strip().splitlines()[-1]
+    assert line.startswith("bvhlab: error: "), line
+    return line[len("bvhlab: error: "):]
+
+
+def grid_mesh(n, dtype=np.float64, itype=np.int64):
+    """An n x n height field: (n+1)^2 vertices, 2 n^2 triangles."""
+    x, y = np.meshgrid(np.arange(n + 1, dtype=dtype), np.arange(n + 1, dtype=dtype))
+    z = np.sin(x * 0.3) * np.cos(y * 0.2)
+    v = np.stack([x.ravel(), y.ravel(), z.ravel()], axis=1).astype(dtype)
+    i = np.arange(n * n)
+    a = (i // n) * (n + 1) + i % n
+    t = np.concatenate([np.stack([a, a + 1, a + n + 1], 1), np.stack([a + 1, a + n + 2, a + n + 1], 1)]).astype(itype)
+    return v, t
+
+
+@pytest.fixture(scope="module")
+def grid():
+    return bvhlab.scene_from_arrays(*grid_mesh(40))
+
+
+@pytest.fixture(scope="module")
+def cli_tree(tmp_path_factory):
+    """SCENE built by the CLI: its result JSON and tree file."""
+    d = tmp_path_factory.mktemp("cli")
+    tree = d / "cli.bvh"
+    out = cli("build", SCENE, "--builder", "binned_sah:bins=16", "--threads", "2", "--tree", str(tree), "--json", "-",
+              "--quiet")
+    return json.loads(out.stdout), tree
+
+
+@pytest.mark.parametrize("dtypes", [(np.float64, np.int64), (np.float32, np.int32)])
+def test_arrays_in_trees_out(dtypes):
+    v, t = grid_mesh(20, *dtypes)
+    scene = bvhlab.scene_from_arrays(v, t, name="grid20")
+    assert scene.triangle_count == len(t) and scene.included_count == len(t)
+    np.testing.assert_array_equal(scene.triangles, v[t].astype(np.float32))
+    for pipeline in ["median", "sweep_sah", "binned_sah:bins=8", "lbvh+treelet", "ploc", "sbvh"]:
+        tree = bvhlab.build(scene, pipeline, threads=2)
+        assert tree.check() == [], pipeline
+        nodes, refs = tree.nodes, tree.refs
+        assert nodes.dtype.names == ("min", "max", "first", "count") and nodes.dtype.itemsize == 32
+        assert not nodes.flags.writeable and not refs.flags.writeable
+        # A view of the tree's memory, not a copy: the same address every time.
+        assert nodes.ctypes.data == tree.nodes.ctypes.data and refs.ctypes.data == tree.refs.ctypes.data
+        np.testing.assert_array_equal(nodes[0]["min"], v.min(axis=0).astype(np.float32))
+        np.testing.assert_array_equal(nodes[0]["max"], v.max(axis=0).astype(np.float32))
+        leaves = nodes[nodes["count"] > 0]
+        assert leaves["count"].sum() == len(refs)
+        if not tree.spatial_splits:
+            np.testing.assert_array_equal(np.sort(refs), np.arange(len(t)))
+        else:
+            np.testing.assert_array_equal(np.unique(refs), np.arange(len(t)))
+        assert tree.result["pipeline"] == pipeline and tree.result["valid"] is True
+        assert tree.sah() == tree.result["sah"]["cost"]
+
+
+def test_arrays_outlive_their_tree_and_scene():
+    tree = bvhlab.build(bvhlab.scene_from_arrays(*grid_mesh(10)), "median")
+    nodes, refs, scene = tree.nodes, tree.refs, tree.scene
+    want = (nodes.copy(), refs.copy())
+    del tree
+    gc.collect()
+    np.testing.assert_array_equal(nodes, want[0])
+    np.testing.assert_array_equal(refs, want[1])
+    assert scene.triangle_count == 200
+    tris = scene.triangles
+    del scene, nodes
+    gc.collect()
+    assert tris.shape == (200, 3, 3) and np.isfinite(tris).all()
+
+
+def test_sah_and_tree_file_match_the_cli(cli_tree, tmp_path):
+    want, cli_file = cli_tree
+    scene = bvhlab.scene(SCENE)
+    tree = bvhlab.build(scene, "binned_sah:bins=16", threads=2)
+    assert tree.sah() == want["sah"]["cost"]
+    assert tree.result["sah"] == want["sah"] and tree.result["tree"] == want["tree"]
+    assert tree.result.keys() == want.keys()
+    out = tmp_path / "py.bvh"
+    tree.write(str(out))
+    assert out.read_bytes() == cli_file.read_bytes()
+    back = bvhlab.read_tree(out, scene)
+    np.testing.assert_array_equal(back.nodes, tree.nodes)
+    np.testing.assert_array_equal(back.refs, tree.refs)
+    assert back.check() == [] and back.pipeline == f"file:{out}"
+    again = tmp_path / "again.bvh"
+    back.write(str(again))
+    assert again.read_bytes() == cli_file.read_bytes()
+
+
+def key_paths(d, prefix=""):
+    out = set()
+    for k, v in d.items():
+        out.add(prefix + k)
+        if isinstance(v, dict):
+            out |= key_paths(v, prefix + k + ".")
+    return out
+
+
+def test_evaluate_matches_cli_eval(cli_tree):
+    _, cli_file = cli_tree
+    sets = "primary,shadow"
+    want = json.loads(cli("eval", SCENE, "--tree", str(cli_file), "--rays", sets, "--width", "32", "--no-embree",
+                          "--threads", "2", "--json", "-", "--quiet").stdout)
+    scene = bvhlab.scene(SCENE)
+    tree = bvhlab.read_tree(str(cli_file), scene)
+    got = bvhlab.evaluate(scene, tree, rays=sets.split(","), width=32, threads=2, embree_native=False)
+    assert key_paths(got) == key_paths(want)
+    assert got["pipeline"] == want["pipeline"] and got["config"] == want["config"] and got["sah"] == want["sah"]
+    for s in sets.split(","):
+        counts = got.counts[s]
+        for c in ["node_tests", "tri_tests", "node_visits"]:
+            a = counts[c]
+            assert a.dtype == np.uint32 and len(a) == got["rays"][s]["count"]
+            assert a.mean() == pytest.approx(got["rays"][s][c]["mean"], rel=1e-12)
+            assert a.max() == got["rays"][s][c]["max"]
+            # Counts are deterministic: the CLI's own run counted the same.
+            assert got["rays"][s][c]["mean"] == want["rays"][s][c]["mean"]
+    image = got.counts["primary"]["node_tests"].reshape(32, 32)
+    assert image.shape == (32, 32) and image.base is not None
+
+
+def test_wide_layout_traverses_the_collapsed_tree(grid):
+    tree = bvhlab.build(grid, "binned_sah", threads=2, layout="bvh4")
+    stats = tree.layout_stats
+    assert tree.layout == "bvh4" and stats["width"] == 4 and 0 < stats["nodes"] < len(tree.nodes)
+    ev = bvhlab.evaluate(grid, tree, rays=["primary"], width=16, threads=2, embree_native=False)
+    assert ev["layout"]["width"] == 4
+    assert {k: v for k, v in ev["layout"].items() if k != "collapse_ms"} == \
+        {k: v for k, v in stats.items() if k != "collapse_ms"}
+    binary = bvhlab.evaluate(grid, tree, rays=["primary"], width=16, threads=2, embree_native=False, layout="bvh2")
+    assert binary["layout"]["width"] == 2
+    assert ev["rays"]["primary"]["hits"] == binary["rays"]["primary"]["hits"]
+    assert ev.counts["primary"]["node_tests"].mean() == pytest.approx(ev["rays"]["primary"]["node_tests"]["mean"])
+
+
+def test_builders_match_the_cli():
+    want = json.loads(cli("builders", "--json").stdout)
+    assert bvhlab.builders() == want
+
+
+def test_load_results_equals_results_csv(tmp_path):
+    exp = tmp_path / "small.json"
+    exp.write_text(json.dumps({"name": "small", "scenes": ["proc:random:n=500", "proc:empty"],
+                               "pipelines": ["median", "binned_sah:bins=8"], "layouts": ["bvh2", "bvh4"],
+                               "threads": [1], "rays": ["primary"], "primary_width": 8, "runs": 1}))
+    out = tmp_path / "out"
+    cli("run", str(exp), "--out", str(out), "--quiet")
+    want = pd.read_csv(out / "results.csv", keep_default_na=False, na_values=[""], float_precision="round_trip",
+                       dtype={"tool.git_commit": str, "scene.hash": str, "experiment.id": str})
+    for path in [out, out / "results.json"]:
+        df = bvhlab.load_results(path)
+        assert len(df) == len(json.load(open(out / "results.json"))["results"]) == 8
+        pd.testing.assert_frame_equal(df, want)
+
+
+def test_bad_input_raises_value_error_with_the_cli_message(grid, tmp_path):
+    for bad in ["cgal:no_such_mesh", "proc:grid:n=0", "missing.obj", "proc:single@nope=1"]:
+        with pytest.raises(ValueError) as e:
+            bvhlab.scene(bad)
+        assert str(e.value) == cli_error("info", bad)
+    with pytest.raises(ValueError) as e:
+        bvhlab.build(grid, "binned_sah:bins=1")
+    assert str(e.value) == cli_error("build", SCENE, "--builder", "binned_sah:bins=1")
+    with pytest.raises(ValueError) as e:
+        bvhlab.build(grid, "no_such_builder")
+    assert str(e.value) == cli_error("build", SCENE, "--builder", "no_such_builder")
+    with pytest.raises(ValueError, match="layout"):
+        bvhlab.build(grid, "median", layout="bvh3")
+    tree = bvhlab.build(grid, "median")
+    with pytest.raises(ValueError, match="ray set|nope"):
+        bvhlab.evaluate(grid, tree, rays=["nope"], embree_native=False)
+    other = bvhlab.scene(SCENE)
+    with pytest.raises(ValueError, match="triangles"):
+        bvhlab.evaluate(other, tree, rays=["primary"], embree_native=False)
+    path = tmp_path / "grid.bvh"
+    tree.write(str(path))
+    with pytest.raises(ValueError) as e:
+        bvhlab.read_tree(str(path), other)
+    assert str(e.value) == cli_error("eval", SCENE, "--tree", str(path), "--no-embree")
+    with pytest.raises(ValueError) as e:
+        bvhlab.read_tree(str(tmp_path / "none.bvh"), other)
+    assert str(e.value) == cli_error("eval", SCENE, "--tree", str(tmp_path / "none.bvh"), "--no-embree")
+
+
+def test_a_broken_tree_raises_runtime_error_with_the_cli_message(tmp_path):
+    scene = bvhlab.scene(SCENE)
+    good = tmp_path / "good.bvh"
+    bvhlab.build(scene, "median").write(str(good))
+    raw = bytearray(good.read_bytes())
+    header = 40  # docs/tree-format.md: the nodes follow a 40-byte header, the root first
+    root = np.frombuffer(raw, dtype=np.float32, count=6, offset=header).copy()
+    root[0] = root[3]  # the root's box no longer holds its children: readable, but invalid
+    raw[header:header + 4] = root[:1].tobytes()
+    bad = tmp_path / "bad.bvh"
+    bad.write_bytes(bytes(raw))
+    tree = bvhlab.read_tree(str(bad), scene)
+    assert tree.check() != []
+    with pytest.raises(RuntimeError) as e:
+        bvhlab.evaluate(scene, tree, rays=["primary"], width=8, embree_native=False)
+    p = cli("eval", SCENE, "--tree", str(bad), "--rays", "primary", "--width", "8", "--no-embree", ok=False)
+    assert p.returncode == 1
+    assert "bvhlab: run failed: " + str(e.value) == p.stderr.strip().splitlines()[-1]
+
+
+def test_bad_arrays_raise_value_error():
+    v, t = grid_mesh(4)
+    cases = [
+        ((v[:, :2], t), "vertices: expected an N x 3 array"),
+        ((v, t[:, :2]), "triangles: expected an N x 3 array"),
+        ((v.astype(np.int64), t), "vertices: dtype int64, expected float32 or float64"),
+        ((v, t.astype(np.float64)), "triangles: dtype float64, expected int32 or int64"),
+        ((v, np.where(t == 3, len(v), t)), r"triangles\[\d+, \d\] = 25: not a vertex index \(0..25-1\)"),
+        ((v, np.where(t == 3, -1, t)), r"= -1: not a vertex index"),
+        ((v, t, 7), None),
+    ]
+    for args, message in cases:
+        if message is None:
+            with pytest.raises(TypeError):
+                bvhlab.scene_from_arrays(*args)
+            continue
+        with pytest.raises(ValueError, match=message):
+            bvhlab.scene_from_arrays(*args)
+    with pytest.raises(ValueError, match="None"):
+        bvhlab.build(None, "median")
+    # Non-finite vertices are kept and excluded, as a mesh file's are.
+    w = v.copy()
+    w[0, 0] = np.nan
+    s = bvhlab.scene_from_arrays(w, t)
+    assert s.triangle_count == len(t) and s.included_count == len(t) - 1 and s.excluded == [0]
+    assert bvhlab.build(s, "binned_sah").check() == []
+
+
+def test_build_releases_the_gil():
+    """Another Python thread keeps running while a build runs: the longest pause of its
+    loop stays far below the build's time, which holding the GIL would make it. The
+    build starts only once the loop runs, so a held GIL cannot hide in Thread.start()."""
+    scene = bvhlab.scene("proc:random:n=100000")
+    go, done = threading.Event(), threading.Event()
+    span = {}
+
+    def work():
+        go.wait()
+        t0 = time.perf_counter()
+        bvhlab.build(scene, "sweep_sah", threads=1)
+        span["build"] = time.perf_counter() - t0
+        done.set()
+
+    th = threading.Thread(target=work)
+    th.start()
+    last, longest = time.perf_counter(), 0.0
+    go.set()
+    while not done.is_set():
+        now = time.perf_counter()
+        longest, last = max(longest, now - last), now
+    th.join()
+    assert span["build"] > 0.1, "the build is too short to tell"
+    assert longest < span["build"] / 4, (longest, span["build"])
