@@ -282,7 +282,7 @@ void add_evaluation(Json& j, const Scene& scene, const Tree& tree, const EvalSpe
                 << scene.name << listed << "\n";
   j["rays"] = std::move(rays);
   add_embree_native(j, r);
-  if (eo.keep_counts) {
+  if (!spec.heatmap.dir.empty()) {
     const auto p = std::find_if(r.rays.begin(), r.rays.end(), [](const RaySetEval& s) { return s.name == "primary"; });
     if (p == r.rays.end()) throw InternalError("add_evaluation: heatmaps asked without the primary rays");
     write_heatmaps(spec.heatmap, j, spec.layout, p->counters);
