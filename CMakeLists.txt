@@ -29,14 +29,13 @@ string(TOUPPER "${CMAKE_BUILD_TYPE}" _bt)
 set(BVHLAB_FLAGS "${CMAKE_CXX_FLAGS} ${CMAKE_CXX_FLAGS_${_bt}}")
 string(STRIP "${BVHLAB_FLAGS}" BVHLAB_FLAGS)
 find_package(Git QUIET)
-set(BVHLAB_GIT_COMMIT "unknown")
-if(GIT_FOUND)
-  execute_process(COMMAND ${GIT_EXECUTABLE} rev-parse --short=12 HEAD WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
-                  OUTPUT_VARIABLE _gc OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET RESULT_VARIABLE _gr)
-  if(_gr EQUAL 0 AND _gc)
-    set(BVHLAB_GIT_COMMIT "${_gc}")
-  endif()
-endif()
+# The commit is read at build time, not at configure time (an incremental build after a
+# commit would otherwise record the old one): cmake/git_commit.cmake.
+add_custom_target(bvhlab_git_commit
+  COMMAND ${CMAKE_COMMAND} -DSRC=${CMAKE_SOURCE_DIR} -DGIT=${GIT_EXECUTABLE}
+          -DOUT=${CMAKE_BINARY_DIR}/generated/core/git_commit.hpp -P ${CMAKE_SOURCE_DIR}/cmake/git_commit.cmake
+  BYPRODUCTS ${CMAKE_BINARY_DIR}/generated/core/git_commit.hpp
+  COMMENT "" VERBATIM)
 configure_file(core/build_info.hpp.in ${CMAKE_BINARY_DIR}/generated/core/build_info.hpp @ONLY)
 
 # Common settings of every bvhlab target.
@@ -80,6 +79,7 @@ bvhlab_folder_library(bvhlab_builders builders bvhlab_core bvhlab_metrics TBB::t
 bvhlab_folder_library(bvhlab_experiments experiments bvhlab_core bvhlab_datasets
                       "$<LINK_LIBRARY:WHOLE_ARCHIVE,bvhlab_builders>" bvhlab_metrics
                       bvhlab_traversal nlohmann_json::nlohmann_json CLI11::CLI11)
+add_dependencies(bvhlab_experiments bvhlab_git_commit)  # core/git_commit.hpp before its includers
 
 add_executable(bvhlab experiments/main.cpp)
 target_link_libraries(bvhlab PRIVATE bvhlab_experiments)
