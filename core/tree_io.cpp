@@ -1,11 +1,14 @@
 #include "core/tree_io.hpp"
 
+#include <signal.h>
+#include <unistd.h>
+
+#include <cerrno>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
-#include <unistd.h>
 
 #include "core/error.hpp"
 #include "core/scene.hpp"
@@ -125,12 +128,18 @@ TreeFile decode_tree(const std::string& s, const std::string& name) {
   return f;
 }
 
+namespace {
+std::string host_name() {
+  char host[256] = {};
+  if (::gethostname(host, sizeof host - 1) != 0) host[0] = 0;
+  return host;
+}
+}  // namespace
+
 void write_file_atomic(const std::string& path, const std::string& data) {
   // Unique per process and machine: shards on several nodes may write into one shared
   // directory, and two nodes can run processes with the same pid.
-  char host[256] = {};
-  if (::gethostname(host, sizeof host - 1) != 0) host[0] = 0;
-  const std::string tmp = path + ".tmp." + host + "." + std::to_string(::getpid());
+  const std::string tmp = path + ".tmp." + host_name() + "." + std::to_string(::getpid());
   {
     std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
     if (!out) throw InputError(path + ": cannot open for writing");
@@ -145,6 +154,22 @@ void write_file_atomic(const std::string& path, const std::string& data) {
   if (std::rename(tmp.c_str(), path.c_str()) != 0) {
     std::remove(tmp.c_str());
     throw InputError(path + ": cannot replace file");
+  }
+}
+
+void remove_stale_temporaries(const std::string& dir) {
+  const std::string mark = ".tmp." + host_name() + ".";
+  std::error_code ec;
+  for (const auto& entry : std::filesystem::directory_iterator(dir, ec)) {
+    const std::string name = entry.path().filename().string();
+    const size_t at = name.rfind(mark);
+    if (at == std::string::npos || at == 0) continue;
+    const std::string digits = name.substr(at + mark.size());
+    if (digits.empty() || digits.size() > 9 || digits.find_first_not_of("0123456789") != std::string::npos) continue;
+    const pid_t pid = static_cast<pid_t>(std::stol(digits));
+    // kill(pid, 0) tests for a process without signalling it; EPERM means it exists.
+    if (pid == ::getpid() || ::kill(pid, 0) == 0 || errno != ESRCH) continue;
+    std::filesystem::remove(entry.path(), ec);
   }
 }
 

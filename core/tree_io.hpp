@@ -34,4 +34,10 @@ void expect_tree_matches(const TreeFile& file, const Scene& scene, const std::st
 // Writes `data` to `path` atomically; shared by every writer of output files.
 void write_file_atomic(const std::string& path, const std::string& data);
 
+// Removes what write_file_atomic left behind in `dir` when its process was killed
+// between writing and renaming: files named *.tmp.HOST.PID of this host whose PID is no
+// longer running. Another host's files are left alone (their processes cannot be
+// asked). Best effort: a file that cannot be removed is left.
+void remove_stale_temporaries(const std::string& dir);
+
 }  // namespace bvhlab

@@ -251,6 +251,9 @@ int cmd_run(const std::string& experiment_path, const RunnerOptions& o) {
   std::error_code ec;
   fs::create_directories(fs::path(o.out_dir) / "runs", ec);
   if (ec) throw InputError(o.out_dir + ": cannot create output directory (" + ec.message() + ")");
+  // A shard killed mid-write (a Slurm requeue, a timeout) left its temporary files.
+  remove_stale_temporaries(o.out_dir);
+  remove_stale_temporaries((fs::path(o.out_dir) / "runs").string());
 
   const bool progress = !o.quiet && isatty_stderr();
   const auto start = std::chrono::steady_clock::now();

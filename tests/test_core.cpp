@@ -1,7 +1,10 @@
 // Core: tree file round trip and header validation, check_tree on hand-broken trees.
 #include <catch2/catch.hpp>
 
+#include <unistd.h>
+
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <limits>
 
@@ -233,4 +236,32 @@ TEST_CASE("one-triangle scene: hash and tree bytes as worked in docs/tree-format
       0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x80, 0x3f, 0x00, 0x00, 0x80, 0x3f, 0x00, 0x00, 0x00, 0x00,
       0x00, 0x00, 0x00, 0x00, 0x01, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00};
   CHECK(encode_tree(t, 1, scene_hash(s)) == std::string(reinterpret_cast<const char*>(expect), 76));
+}
+
+TEST_CASE("stale temporaries of dead processes on this host are removed, others kept", "[core][tree_io]") {
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::temp_directory_path() / ("bvhlab_stale_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  char host[256] = {};
+  REQUIRE(::gethostname(host, sizeof host - 1) == 0);
+  auto touch = [&](const std::string& name) {
+    std::ofstream(dir / name) << "x";
+    return dir / name;
+  };
+  // Beyond any pid_max (at most 2^22 on Linux): no such process.
+  const fs::path dead = touch(std::string("r.json.tmp.") + host + ".999999999");
+  const fs::path mine = touch(std::string("r.json.tmp.") + host + "." + std::to_string(::getpid()));
+  const fs::path parent = touch(std::string("s.json.tmp.") + host + "." + std::to_string(::getppid()));
+  const fs::path other_host = touch(std::string("r.json.tmp.") + host + "-elsewhere.999999999");
+  const fs::path not_ours = touch("notes.tmp.txt");
+  write_file_atomic((dir / "done.json").string(), "{}");
+  remove_stale_temporaries(dir.string());
+  CHECK(!fs::exists(dead));
+  CHECK(fs::exists(mine));
+  CHECK(fs::exists(parent));
+  CHECK(fs::exists(other_host));
+  CHECK(fs::exists(not_ours));
+  CHECK(fs::exists(dir / "done.json"));
+  fs::remove_all(dir);
 }
