@@ -277,7 +277,7 @@ void add_evaluation(Json& j, const Scene& scene, const Tree& tree, const EvalSpe
   }
   const std::string listed = spec.debug_out.empty() ? " (list them with --debug-out FILE)" : " (listed in " + spec.debug_out + ")";
   if (spec.exact_rays > 0 && !r.rays.empty())
-    if (const size_t wrong = add_exact(rays, debug, scene, tree, r, spec.exact_rays))
+    if (const size_t wrong = add_exact(rays, debug, scene, tree, r, spec.exact_rays); wrong && !spec.quiet)
       std::cerr << "bvhlab: warning: " << wrong << " sampled ray(s) disagree with the exact (CGAL) closest hit on "
                 << scene.name << listed << "\n";
   j["rays"] = std::move(rays);
@@ -289,7 +289,7 @@ void add_evaluation(Json& j, const Scene& scene, const Tree& tree, const EvalSpe
   }
   if (!spec.debug_out.empty()) write_json(spec.debug_out, Json{{"scene", scene.name}, {"disagreements", debug}});
   if (disagreeing_exact) j["valid_hits"] = false;
-  if (disagreeing)
+  if (disagreeing && !spec.quiet)
     std::cerr << "bvhlab: warning: " << disagreeing << " ray(s) disagree with the reference on " << scene.name << listed
               << "\n";
   if (kept) *kept = std::move(r);

@@ -34,6 +34,7 @@ struct EvalSpec {
   std::string layout = "bvh2";    // what the rays traverse (builders/collapse_wide.hpp): bvh2, bvh4, bvh8[:k=v,...]
   std::string kernel;             // empty: the fastest this CPU runs for the layout's width
   HeatmapSpec heatmap;            // heatmap.dir set: the primary rays' heatmaps (rays must hold primary)
+  bool quiet = false;             // no warnings about disagreeing rays on stderr (the Python module's quiet=True)
 };
 
 struct MeasureSpec {

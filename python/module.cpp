@@ -3,12 +3,15 @@
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
+#include <pybind11/stl/filesystem.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <limits>
 #include <memory>
 #include <optional>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "builders/builder.hpp"
@@ -18,7 +21,9 @@
 #include "core/tree.hpp"
 #include "core/tree_io.hpp"
 #include "datasets/scenes.hpp"
+#include "experiments/cli/common.hpp"
 #include "experiments/commands.hpp"
+#include "experiments/option_ranges.hpp"
 #include "experiments/report.hpp"
 #include "experiments/results_csv.hpp"
 #include "experiments/summary.hpp"
@@ -68,6 +73,40 @@ py::dtype node_dtype() {
   return py::dtype::from_args(d);
 }
 
+// A numeric argument checked as the CLI checks the same option, with the same range and
+// CLI11's message (experiments/option_ranges.hpp). Taken as a Python object, not as a
+// C++ unsigned or float: pybind11 would refuse -1 with a TypeError dumping the signature
+// and silently narrow 10**30 or accept NaN. The value is read from the text the range
+// check read, so it is the value the CLI gets for the same digits.
+template <class T>
+T checked(const py::handle& v, const char* name, const OptionRange<T>& r) {
+  constexpr bool integral = std::is_integral_v<T>;
+  const bool number = !PyBool_Check(v.ptr()) && !PyUnicode_Check(v.ptr()) && !PyBytes_Check(v.ptr()) &&
+                      (PyIndex_Check(v.ptr()) || (!integral && PyObject_HasAttrString(v.ptr(), "__float__")));
+  if (!number)
+    throw py::type_error(std::string(name) + ": expected " + (integral ? "an int" : "a number") + ", got " +
+                         py::str(py::type::handle_of(v).attr("__name__")).cast<std::string>());
+  // An integral value as its digits (ct=-1 reads "-1", as the CLI's --ct -1 does).
+  std::string text;
+  if (PyIndex_Check(v.ptr())) {
+    const auto i = py::reinterpret_steal<py::object>(PyNumber_Index(v.ptr()));
+    if (!i) throw py::error_already_set();
+    text = py::str(i);
+  } else {
+    text = py::repr(py::float_(py::reinterpret_borrow<py::object>(v)));
+  }
+  if (const std::string e = range_error(r, text); !e.empty()) throw InputError(std::string(name) + ": " + e);
+  T out{};
+  CLI::detail::lexical_cast(text, out);
+  return out;
+}
+
+template <class T>
+std::optional<T> checked_or_none(const py::object& v, const char* name, const OptionRange<T>& r) {
+  if (v.is_none()) return std::nullopt;
+  return checked(v, name, r);
+}
+
 void read_only(py::array& a) { a.attr("setflags")(py::arg("write") = false); }
 
 // A view of memory owned by `base`: read-only, as a tree or a scene never changes once
@@ -91,27 +130,39 @@ void read_triangles(const py::array& a, const std::vector<Vec3>& verts, std::vec
   auto t = a.unchecked<T, 2>();
   out.resize(size_t(t.shape(0)));
   for (py::ssize_t i = 0; i < t.shape(0); ++i) {
-    int64_t idx[3];
+    size_t idx[3];
     for (int k = 0; k < 3; ++k) {
-      idx[k] = int64_t(t(i, k));
-      if (idx[k] < 0 || uint64_t(idx[k]) >= verts.size())
-        throw InputError("triangles[" + std::to_string(i) + ", " + std::to_string(k) + "] = " + std::to_string(idx[k]) +
+      const T x = t(i, k);
+      // Compared in T's own signedness: a uint64 index past 2^63 is not a negative one.
+      if ((std::is_signed_v<T> && x < 0) || uint64_t(x) >= verts.size())
+        throw InputError("triangles[" + std::to_string(i) + ", " + std::to_string(k) + "] = " + std::to_string(x) +
                          ": not a vertex index (0.." + std::to_string(verts.size()) + "-1)");
+      idx[k] = size_t(x);
     }
-    out[size_t(i)] = Triangle{verts[size_t(idx[0])], verts[size_t(idx[1])], verts[size_t(idx[2])]};
+    out[size_t(i)] = Triangle{verts[idx[0]], verts[idx[1]], verts[idx[2]]};
   }
 }
 
-void expect_n_by_3(const py::array& a, const char* what) {
+void expect_rows_by_3(const py::array& a, const char* what, const char* rows) {
   if (a.ndim() != 2 || a.shape(1) != 3)
-    throw InputError(std::string(what) + ": expected an N x 3 array, got shape " + py::str(py::object(a.attr("shape"))).cast<std::string>());
+    throw InputError(std::string(what) + ": expected an " + rows + " x 3 array, got shape " +
+                     py::str(py::object(a.attr("shape"))).cast<std::string>());
+}
+
+// A big-endian array (numpy's '>f8', from a file written elsewhere) holds the same
+// numbers; read it as its native-order copy rather than refuse its dtype.
+py::array native_order(const py::array& a) {
+  if (a.dtype().attr("isnative").cast<bool>()) return a;
+  return a.attr("astype")(a.dtype().attr("newbyteorder")("="));
 }
 
 ScenePtr scene_from_arrays(const py::object& vertices_in, const py::object& triangles_in, const std::string& name) {
-  const py::array vertices = py::array::ensure(vertices_in), triangles = py::array::ensure(triangles_in);
+  py::array vertices = py::array::ensure(vertices_in), triangles = py::array::ensure(triangles_in);
   if (!vertices || !triangles) throw InputError("vertices and triangles must be numpy arrays (or convertible to them)");
-  expect_n_by_3(vertices, "vertices");
-  expect_n_by_3(triangles, "triangles");
+  expect_rows_by_3(vertices, "vertices", "N");
+  expect_rows_by_3(triangles, "triangles", "M");
+  vertices = native_order(vertices);
+  triangles = native_order(triangles);
   std::vector<Vec3> verts;
   const py::dtype vd = vertices.dtype(), td = triangles.dtype();
   if (vd.equal(py::dtype::of<float>())) read_vertices<float>(vertices, verts);
@@ -123,7 +174,11 @@ ScenePtr scene_from_arrays(const py::object& vertices_in, const py::object& tria
   s->name = name;
   if (td.equal(py::dtype::of<int32_t>())) read_triangles<int32_t>(triangles, verts, s->triangles);
   else if (td.equal(py::dtype::of<int64_t>())) read_triangles<int64_t>(triangles, verts, s->triangles);
-  else throw InputError("triangles: dtype " + py::str(py::object(td)).cast<std::string>() + ", expected int32 or int64");
+  else if (td.equal(py::dtype::of<uint32_t>())) read_triangles<uint32_t>(triangles, verts, s->triangles);
+  else if (td.equal(py::dtype::of<uint64_t>())) read_triangles<uint64_t>(triangles, verts, s->triangles);
+  else
+    throw InputError("triangles: dtype " + py::str(py::object(td)).cast<std::string>() +
+                     ", expected int32, int64, uint32 or uint64");
   s->classify();
   return s;
 }
@@ -142,9 +197,10 @@ PyTree make_tree(Tree tree, ScenePtr scene) {
   return t;
 }
 
-PyTree build(ScenePtr scene, const std::string& pipeline_text, unsigned threads, const std::optional<std::string>& layout,
-             ScenePtr refit_to) {
+PyTree build(ScenePtr scene, const std::string& pipeline_text, const py::object& threads_in,
+             const std::optional<std::string>& layout, ScenePtr refit_to) {
   need(scene, "scene");
+  const unsigned threads = checked(threads_in, "threads", kThreadsRange);
   const Pipeline pipeline = Pipeline::parse(pipeline_text);
   MeasureSpec spec;
   spec.pipeline = pipeline_text;
@@ -189,15 +245,26 @@ struct CountsOwner {
 
 // evaluate()'s two halves for bvhlab/__init__.py: the result dict, and per ray set its
 // node_tests / tri_tests / node_visits as strided views over one kept counter array.
-py::tuple evaluate_tree(ScenePtr scene, const PyTree& tree, const py::object& rays, unsigned width, unsigned threads,
-                        bool embree_native, bool epo, uint32_t exact_rays, const std::string& camera,
-                        const std::optional<std::string>& layout_in, const std::string& kernel,
-                        std::optional<float> ct, std::optional<float> ci, const std::string& debug_out) {
+py::tuple evaluate_tree(ScenePtr scene, const PyTree& tree, const py::object& rays, const py::object& width_in,
+                        const py::object& threads_in, bool embree_native, bool epo, const py::object& exact_rays_in,
+                        const std::string& camera, const std::optional<std::string>& layout_in, const std::string& kernel,
+                        const py::object& ct_in, const py::object& ci_in, const std::string& debug_out,
+                        const std::string& heatmap_dir, bool quiet) {
   need(scene, "scene");
-  if (width < 1 || width > 8192) throw InputError("width " + std::to_string(width) + ": expected 1..8192");
+  const unsigned width = checked(width_in, "width", kWidthRange);
+  const unsigned threads = checked(threads_in, "threads", kThreadsRange);
+  const uint32_t exact_rays = checked(exact_rays_in, "exact_rays", kExactRaysRange);
+  const std::optional<float> ct = checked_or_none(ct_in, "ct", kCtRange), ci = checked_or_none(ci_in, "ci", kCiRange);
+  // As the CLI checks --debug-out and --heatmap: before any work.
+  cli::check_output_file(debug_out, "debug_out", false);
+  cli::check_output_dir(heatmap_dir, "heatmap_dir");
   EvalSpec spec;
   spec.rays = ray_list(rays);
+  // As `bvhlab eval --heatmap`: a heatmap is of the primary rays, so asking for one asks for them.
+  if (!heatmap_dir.empty() && std::find(spec.rays.begin(), spec.rays.end(), "primary") == spec.rays.end())
+    spec.rays.insert(spec.rays.begin(), "primary");
   spec.width = width;
+  spec.quiet = quiet;
   spec.epo = epo;
   spec.embree_native = embree_native;
   spec.debug_out = debug_out;
@@ -208,6 +275,12 @@ py::tuple evaluate_tree(ScenePtr scene, const PyTree& tree, const py::object& ra
   const Layout layout = Layout::parse(spec.layout);
   if (layout.config.width != 2) pick_kernel(int(layout.config.width), spec.kernel);
   const std::string what = tree.tree_name.is_string() ? tree.tree_name.get<std::string>() : "tree (" + tree.pipeline + ")";
+  // Labelled as `bvhlab eval` and `bvhlab run` label theirs: a tree file by its stem, a
+  // built tree by its pipeline.
+  if (!heatmap_dir.empty())
+    spec.heatmap = tree.tree_name.is_string()
+                       ? HeatmapSpec{heatmap_dir, std::filesystem::path(what).stem().string(), what}
+                       : HeatmapSpec{heatmap_dir, tree.pipeline, ""};
   expect_tree_matches(tree.file, *scene, what);
   EvalResult kept;
   EvalRun run;
@@ -306,8 +379,10 @@ PYBIND11_MODULE(_bvhlab, m) {
                                            {py::ssize_t(sizeof(uint32_t))}, t.file.tree.refs.data(), self);
                              })
       .def("sah",
-           [](const PyTree& t, std::optional<float> ct, std::optional<float> ci) {
-             return sah_cost(t.file.tree, ct.value_or(t.ct), ci.value_or(t.ci)).cost;
+           [](const PyTree& t, const py::object& ct, const py::object& ci) {
+             return sah_cost(t.file.tree, checked_or_none(ct, "ct", kCtRange).value_or(t.ct),
+                             checked_or_none(ci, "ci", kCiRange).value_or(t.ci))
+                 .cost;
            },
            py::arg("ct") = py::none(), py::arg("ci") = py::none())
       .def("check",
@@ -316,9 +391,10 @@ PYBIND11_MODULE(_bvhlab, m) {
              return check_tree(t.file.tree, *t.scene, t.max_leaf_size);
            })
       .def("write",
-           [](const PyTree& t, const std::string& path) {
+           // A path, so that pathlib.Path works as str does (pybind11/stl/filesystem.h).
+           [](const PyTree& t, const std::filesystem::path& path) {
              py::gil_scoped_release nogil;
-             write_file_atomic(path, encode_tree(t.file.tree, t.file.triangle_count, t.file.scene_hash));
+             write_file_atomic(path.string(), encode_tree(t.file.tree, t.file.triangle_count, t.file.scene_hash));
            },
            py::arg("path"))
       .def("__repr__", [](const PyTree& t) {
@@ -334,7 +410,7 @@ PYBIND11_MODULE(_bvhlab, m) {
         py::arg("name"), py::arg("quiet") = true);
   m.def("scene_from_arrays", &scene_from_arrays, py::arg("vertices"), py::arg("triangles"), py::arg("name") = "arrays");
   m.def("build",
-        [](std::shared_ptr<Scene> scene, const std::string& pipeline, unsigned threads,
+        [](std::shared_ptr<Scene> scene, const std::string& pipeline, const py::object& threads,
            const std::optional<std::string>& layout, std::shared_ptr<Scene> refit_to) {
           return build(std::move(scene), pipeline, threads, layout, std::move(refit_to));
         },
@@ -344,17 +420,19 @@ PYBIND11_MODULE(_bvhlab, m) {
         [](const std::string& path, std::shared_ptr<Scene> scene) { return read_tree_file(path, std::move(scene)); },
         py::arg("path"), py::arg("scene"));
   m.def("evaluate",
-        [](std::shared_ptr<Scene> scene, const PyTree* tree, const py::object& rays, unsigned width, unsigned threads,
-           bool embree_native, bool epo, uint32_t exact_rays, const std::string& camera,
-           const std::optional<std::string>& layout, const std::string& kernel, std::optional<float> ct,
-           std::optional<float> ci, const std::string& debug_out) {
+        [](std::shared_ptr<Scene> scene, const PyTree* tree, const py::object& rays, const py::object& width,
+           const py::object& threads, bool embree_native, bool epo, const py::object& exact_rays,
+           const std::string& camera, const std::optional<std::string>& layout, const std::string& kernel,
+           const py::object& ct, const py::object& ci, const std::string& debug_out, const std::string& heatmap_dir,
+           bool quiet) {
           if (!tree) throw InputError("tree: expected a bvhlab.Tree, got None");
           return evaluate_tree(std::move(scene), *tree, rays, width, threads, embree_native, epo, exact_rays, camera, layout,
-                               kernel, ct, ci, debug_out);
+                               kernel, ct, ci, debug_out, heatmap_dir, quiet);
         },
         py::arg("scene"), py::arg("tree"), py::arg("rays"), py::arg("width"), py::arg("threads"),
         py::arg("embree_native"), py::arg("epo"), py::arg("exact_rays"), py::arg("camera"), py::arg("layout"),
-        py::arg("kernel"), py::arg("ct"), py::arg("ci"), py::arg("debug_out"));
+        py::arg("kernel"), py::arg("ct"), py::arg("ci"), py::arg("debug_out"), py::arg("heatmap_dir"),
+        py::arg("quiet"));
   m.def("builders", [] { return to_python(builders_json()); });
   m.def("results_csv", &results_csv_text, py::arg("path"));
   m.attr("default_exact_rays") = kDefaultExactSample;

@@ -6,6 +6,7 @@ usage: BVHLAB_BINARY=build/release/bvhlab PYTHONPATH=build/release/python \
 import gc
 import json
 import os
+import re
 import subprocess
 import threading
 import time
@@ -241,9 +242,9 @@ def test_bad_arrays_raise_value_error():
     v, t = grid_mesh(4)
     cases = [
         ((v[:, :2], t), "vertices: expected an N x 3 array"),
-        ((v, t[:, :2]), "triangles: expected an N x 3 array"),
+        ((v, t[:, :2]), "triangles: expected an M x 3 array"),
         ((v.astype(np.int64), t), "vertices: dtype int64, expected float32 or float64"),
-        ((v, t.astype(np.float64)), "triangles: dtype float64, expected int32 or int64"),
+        ((v, t.astype(np.float64)), "triangles: dtype float64, expected int32, int64, uint32 or uint64"),
         ((v, np.where(t == 3, len(v), t)), r"triangles\[\d+, \d\] = 25: not a vertex index \(0..25-1\)"),
         ((v, np.where(t == 3, -1, t)), r"= -1: not a vertex index"),
         ((v, t, 7), None),
@@ -290,3 +291,156 @@ def test_build_releases_the_gil():
     th.join()
     assert span["build"] > 0.1, "the build is too short to tell"
     assert longest < span["build"] / 4, (longest, span["build"])
+
+
+def test_numeric_arguments_are_checked_as_the_cli_checks_them(cli_tree):
+    """The ranges of --threads, --width, --exact-rays, --ct and --ci, with the CLI's
+    message (less its "--" and "(bvhlab ... --help)"): out of range, negative, NaN and
+    beyond any C++ integer are ValueError, not a clamp, a negative SAH or a TypeError."""
+    _, cli_file = cli_tree
+    scene = bvhlab.scene(SCENE)
+    tree = bvhlab.read_tree(cli_file, scene)
+
+    def same_as_cli(e, option, value, command):
+        args = ["build", SCENE, "--builder", "median"] if command == "build" else \
+            ["eval", SCENE, "--tree", str(cli_file), "--no-embree"]
+        want = cli_error(*args, option, value)
+        name, message = str(e.value).split(": ", 1)  # the Python name (exact_rays) for the option (--exact-rays)
+        assert name == option[2:].replace("-", "_")
+        assert f"{option}: {message} (bvhlab {command} --help)" == want
+
+    for threads in [100000, -1]:
+        with pytest.raises(ValueError) as e:
+            bvhlab.build(scene, "median", threads=threads)
+        same_as_cli(e, "--threads", str(threads), "build")
+    cases = [("threads", "--threads", 1025), ("width", "--width", -5), ("width", "--width", 0),
+             ("width", "--width", 8193), ("exact_rays", "--exact-rays", -1),
+             ("exact_rays", "--exact-rays", 2**24 + 1), ("ct", "--ct", -1), ("ct", "--ct", float("nan")),
+             ("ct", "--ct", float("inf")), ("ci", "--ci", 0), ("ci", "--ci", 1e7)]
+    for name, option, value in cases:
+        with pytest.raises(ValueError) as e:
+            bvhlab.evaluate(scene, tree, **{"rays": ["primary"], "width": 4, "embree_native": False, "exact_rays": 0,
+                                            name: value})
+        same_as_cli(e, option, str(value), "eval")
+    for name, value in [("ct", -1), ("ct", float("nan")), ("ci", 0)]:
+        with pytest.raises(ValueError) as e:
+            tree.sah(**{name: value})
+        same_as_cli(e, f"--{name}", str(value), "eval")
+    with pytest.raises(ValueError, match=r"^threads: Value 10{30} not in range 0 to 1024$"):
+        bvhlab.build(scene, "median", threads=10**30)
+    for bad in ["2", 2.0, True, None]:
+        with pytest.raises(TypeError, match="^threads: expected an int, got "):
+            bvhlab.build(scene, "median", threads=bad)
+    with pytest.raises(TypeError, match="^ct: expected a number, got str$"):
+        tree.sah(ct="1")
+    # What is in range is taken, numpy scalars too, at the same value as a Python number.
+    assert tree.sah(ct=0, ci=1e6) == tree.sah(ct=0.0, ci=1e6) > 0
+    assert tree.sah(ct=np.float32(2.5), ci=np.int64(3)) == tree.sah(ct=2.5, ci=3)
+    assert bvhlab.build(scene, "median", threads=np.int64(2)).result["tool"]["threads"] == 2
+    ev = bvhlab.evaluate(scene, tree, rays=["primary"], width=np.uint16(1), threads=1, embree_native=False,
+                         exact_rays=0, ct=0)
+    assert ev["rays"]["primary"]["count"] == 1 and ev["sah"]["ct"] == 0
+
+
+def test_paths_may_be_pathlib_paths(tmp_path):
+    mesh = tmp_path / "two.obj"
+    mesh.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 1\nf 1 2 3\nf 2 4 3\n")
+    scene = bvhlab.scene(mesh)
+    assert scene.triangle_count == 2 and scene.name == bvhlab.scene(str(mesh)).name
+    tree = bvhlab.build(scene, "median")
+    tree.write(tmp_path / "t.bvh")
+    back = bvhlab.read_tree(tmp_path / "t.bvh", scene)
+    assert back.pipeline == f"file:{tmp_path / 't.bvh'}"
+    debug = tmp_path / "debug.json"
+    bvhlab.evaluate(scene, back, rays=["primary"], width=4, embree_native=False, exact_rays=0, debug_out=debug)
+    assert json.loads(debug.read_text())["disagreements"] == {"primary": []}
+    with pytest.raises(ValueError, match="^debug_out .*: is a directory; debug_out names a file$"):
+        bvhlab.evaluate(scene, back, rays=["primary"], width=4, embree_native=False, exact_rays=0, debug_out=tmp_path)
+
+
+def test_index_arrays_of_any_integer_type_and_either_byte_order():
+    v, t = grid_mesh(6)
+    want = bvhlab.scene_from_arrays(v, t)
+    for vv, tt in [(v, t.astype(np.uint32)), (v, t.astype(np.uint64)), (v.astype(">f8"), t.astype(">i4")),
+                   (v.astype(">f4"), t.astype(">u8"))]:
+        s = bvhlab.scene_from_arrays(vv, tt)
+        assert s.hash == want.hash, (vv.dtype, tt.dtype)
+        np.testing.assert_array_equal(s.triangles, want.triangles)
+    # An index past 2^63 is reported as itself, not as a negative number.
+    big = t.astype(np.uint64)
+    big[1, 2] = np.iinfo(np.uint64).max
+    with pytest.raises(ValueError, match=r"^triangles\[1, 2\] = 18446744073709551615: not a vertex index \(0..49-1\)$"):
+        bvhlab.scene_from_arrays(v, big)
+
+
+def test_a_scene_without_included_triangles_has_no_rays():
+    v, t = grid_mesh(2)
+    v[:] = np.nan
+    scene = bvhlab.scene_from_arrays(v, t)
+    assert scene.triangle_count == 8 and scene.included_count == 0
+    tree = bvhlab.build(scene, "median")
+    ev = bvhlab.evaluate(scene, tree, rays=["primary", "shadow"], width=4, embree_native=False, exact_rays=0)
+    for s in ["primary", "shadow"]:
+        assert ev["rays"][s]["count"] == 0
+        for c in ["node_tests", "tri_tests", "node_visits", "total_tests"]:
+            assert ev.counts[s][c].shape == (0,)
+
+
+def file_safe(text):
+    """experiments/heatmap.hpp's rule for the parts of a heatmap's file name."""
+    return re.sub(r"[^A-Za-z0-9_-]", "_", text)
+
+
+def test_heatmaps_are_the_clis_files_of_the_same_counts(cli_tree, tmp_path):
+    """heatmap_dir writes what `bvhlab eval --heatmap` writes for the same tree, labelled
+    as the CLI labels it (a file by its stem, a built tree by its pipeline); the arrays
+    are the counts the Evaluation hands out. Each write draws PNGs through matplotlib
+    (about a second), so the CLI's runs beside the Python ones."""
+    _, cli_file = cli_tree
+    py_dir, built_dir, cli_dir = tmp_path / "py", tmp_path / "built", tmp_path / "cli"
+    args = ["--rays", "shadow", "--width", "8", "--threads", "2", "--no-embree", "--exact-rays", "0"]
+    by_cli = subprocess.Popen([BVHLAB, "eval", SCENE, "--tree", str(cli_file), *args, "--heatmap", str(cli_dir),
+                               "--quiet"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    scene = bvhlab.scene(SCENE)
+    tree = bvhlab.read_tree(cli_file, scene)
+    ev = bvhlab.evaluate(scene, tree, rays=["shadow"], width=8, threads=2, embree_native=False, exact_rays=0,
+                         heatmap_dir=py_dir)
+    assert sorted(ev["rays"]) == ["primary", "shadow"]  # as --heatmap, it adds the primary rays
+    # The same tree built here (byte for byte the file, test_sah_and_tree_file_match_the_cli).
+    built = bvhlab.build(scene, "binned_sah:bins=16", threads=2)
+    bvhlab.evaluate(scene, built, rays="primary", width=8, threads=2, embree_native=False, exact_rays=0,
+                    heatmap_dir=str(built_dir))
+    out, err = by_cli.communicate()
+    assert by_cli.returncode == 0, err
+    stem = f"{file_safe(scene.name)}.{file_safe(cli_file.stem)}.bvh2"
+    built_stem = f"{file_safe(scene.name)}.binned_sah_bins_16.bvh2"
+    counts = ev.counts["primary"]
+    np.testing.assert_array_equal(counts["total_tests"], counts["node_tests"] + counts["tri_tests"])
+    for q in ["node_tests", "tri_tests", "total_tests"]:
+        for d, st in [(py_dir, stem), (cli_dir, stem), (built_dir, built_stem)]:
+            for ext in ["npy", "json", "png"]:
+                assert (d / f"{st}.{q}.{ext}").is_file(), (d, st, q, ext)
+        npy = py_dir / f"{stem}.{q}.npy"
+        image = np.load(npy)
+        assert image.dtype == np.dtype("<u4")
+        np.testing.assert_array_equal(image, counts[q].reshape(8, 8))
+        assert npy.read_bytes() == (cli_dir / f"{stem}.{q}.npy").read_bytes()
+        assert npy.read_bytes() == (built_dir / f"{built_stem}.{q}.npy").read_bytes()
+        side = json.loads((py_dir / f"{stem}.{q}.json").read_text())
+        assert side == json.loads((cli_dir / f"{stem}.{q}.json").read_text())
+        assert side["label"] == "cli" and side["tree"] == str(cli_file)
+        built_side = json.loads((built_dir / f"{built_stem}.{q}.json").read_text())
+        assert built_side["label"] == built_side["pipeline"] == "binned_sah:bins=16" and built_side["tree"] is None
+    with pytest.raises(ValueError, match="^heatmap_dir .*: exists and is not a directory; heatmap_dir names a directory$"):
+        bvhlab.evaluate(scene, tree, rays=["primary"], width=8, embree_native=False, exact_rays=0,
+                        heatmap_dir=py_dir / f"{stem}.node_tests.npy")
+
+
+def test_the_docs_example_is_the_example_file():
+    """docs/python.md shows docs/examples/python_three_trees.py (which ctest runs) as it is."""
+    root = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..")
+    doc = open(os.path.join(root, "docs", "python.md")).read()
+    code = open(os.path.join(root, "docs", "examples", "python_three_trees.py")).read()
+    shown = re.search(r"```python\n(.*?)```\n", doc, re.S).group(1)
+    body = code[code.index('"""', 3) + 3:].lstrip("\n")
+    assert shown == body

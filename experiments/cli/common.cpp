@@ -11,6 +11,7 @@
 
 #include "core/error.hpp"
 #include "core/executor.hpp"
+#include "experiments/option_ranges.hpp"
 
 namespace bvhlab::cli {
 namespace fs = std::filesystem;
@@ -56,7 +57,7 @@ CLI::App* Commands::add_inputs_to_dir(const std::string& name, const std::string
 
 void add_threads(CLI::App* app, unsigned& threads, const std::string& what) {
   app->add_option("--threads", threads, what + " (0 = default: all cores; at most " + std::to_string(kMaxThreads) + ")")
-      ->check(CLI::Range(0u, kMaxThreads));
+      ->check(range_check(kThreadsRange));
 }
 
 void add_json(CLI::App* app, std::string& path, const std::string& what) {

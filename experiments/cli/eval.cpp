@@ -3,6 +3,7 @@
 
 #include "experiments/cli/common.hpp"
 #include "experiments/commands.hpp"
+#include "experiments/option_ranges.hpp"
 #include "traversal/exact.hpp"
 
 namespace bvhlab::cli {
@@ -15,19 +16,19 @@ void add_eval(Commands& c) {
   a->add_option("--rays", o->rays, "comma-separated ray sets: primary,shadow,diffuse,ao,random");
   add_threads(a, o->threads);
   add_json(a, o->json_out);
-  a->add_option("--width", o->width, "primary rays per row (and column)")->check(CLI::Range(1, 8192));
+  a->add_option("--width", o->width, "primary rays per row (and column)")->check(range_check(kWidthRange));
   a->add_option("--camera", o->camera,
                 "primary camera: framed (the scene box fills the image; default) or legacy (the 45 deg view of "
                 "results before it)");
-  a->add_option("--ct", o->ct, "SAH cost of an inner node (default 1)")->check(CLI::Range(0.0f, 1e6f));
-  a->add_option("--ci", o->ci, "SAH cost of a triangle test (default 1)")->check(CLI::Range(1e-6f, 1e6f));
+  a->add_option("--ct", o->ct, "SAH cost of an inner node (default 1)")->check(range_check(kCtRange));
+  a->add_option("--ci", o->ci, "SAH cost of a triangle test (default 1)")->check(range_check(kCiRange));
   a->add_flag("--epo", o->epo, "also compute EPO (slow on large scenes)");
   a->add_flag("--no-embree", o->no_embree, "skip the embree_native baseline");
   a->add_option("--debug-out", o->debug_out, "write every disagreement with the reference here");
   a->add_option("--exact-rays", o->exact_rays,
                 "rays per set checked against the exact (CGAL) closest hit, evenly strided; 0: none (default " +
                     std::to_string(kDefaultExactSample) + ")")
-      ->check(CLI::Range(0u, 1u << 24));
+      ->check(range_check(kExactRaysRange));
   a->add_option("--layout", o->layout,
                  "what the rays traverse: bvh2 (the tree as stored; default), bvh4, bvh8[:collapse=sah|greedy,"
                  "max_leaf_size=N,pack=4|1,ct=X,ci=Y], or Embree's own wide tree embree4, embree8[:quality=low|medium|high,"

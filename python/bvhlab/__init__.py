@@ -3,10 +3,11 @@
 Every function calls the same C++ code as the bvhlab command, so a result here is the
 result the CLI gives for the same input (docs/python.md has the reference and an
 example). Bad input raises ValueError with the CLI's one-line message; a failed run or
-a broken invariant raises RuntimeError.
+a broken invariant raises RuntimeError. Every path may be a str or a pathlib.Path.
 """
 
 import io
+import os
 
 from . import _bvhlab
 from ._bvhlab import Scene, Tree
@@ -18,19 +19,20 @@ __all__ = ["Scene", "Tree", "Evaluation", "scene", "scene_from_arrays", "build",
 def scene(name, quiet=True):
     """Loads any scene argument the CLI takes: a mesh file, cgal:NAME, proc:NAME[:k=v,...],
     with modifiers (@subdiv=K, @lod=R). quiet=False lets the loader's warnings reach stderr."""
-    return _bvhlab.scene(name, quiet)
+    return _bvhlab.scene(os.fspath(name), quiet)
 
 
 def scene_from_arrays(vertices, triangles, name="arrays"):
-    """A scene from an N x 3 vertex array (float32 or float64; stored as float32, as every
-    scene is) and an M x 3 array of vertex indices (int32 or int64). Triangles with a
-    non-finite vertex are kept and marked excluded, as the file loaders do."""
+    """A scene from an N x 3 vertex array (float32 or float64, either byte order; stored as
+    float32, as every scene is) and an M x 3 array of vertex indices (int32, int64, uint32
+    or uint64). Triangles with a non-finite vertex are kept and marked excluded, as the
+    file loaders do."""
     return _bvhlab.scene_from_arrays(vertices, triangles, name)
 
 
 def build(scene, pipeline, threads=0, layout=None, refit_to=None):
     """Builds PIPELINE (as --builder takes it, e.g. "binned_sah:bins=16+treelet") on scene
-    with threads threads (0: every core). layout ("bvh4", "bvh8[:...]", "embree4",
+    with threads threads (0: every core; at most 1024, as --threads). layout ("bvh4", "bvh8[:...]", "embree4",
     "embree8[:...]"; None: "bvh2") is what evaluate() then traverses by default; the
     collapsed tree's statistics are tree.layout_stats. refit_to: the target scene of a
     pipeline with a refit pass. tree.result is the dict `bvhlab build --json` writes."""
@@ -39,7 +41,7 @@ def build(scene, pipeline, threads=0, layout=None, refit_to=None):
 
 def read_tree(path, scene):
     """Reads a .bvh tree file written for scene (its triangle count and hash must match)."""
-    return _bvhlab.read_tree(str(path), scene)
+    return _bvhlab.read_tree(os.fspath(path), scene)
 
 
 # Columns of hex digits that pandas would read as numbers when no letter is among them.
@@ -48,25 +50,37 @@ TEXT_COLUMNS = ("tool.git_commit", "scene.hash", "experiment.id")
 
 class Evaluation(dict):
     """The result dict of `bvhlab eval --json`, plus .counts: per ray set, the per-ray
-    counters as uint32 arrays {"node_tests", "tri_tests", "node_visits"}, in ray order
-    (primary: row-major from the top-left pixel, so reshape(width, width) is an image)."""
+    counters as read-only uint32 arrays {"node_tests", "tri_tests", "node_visits",
+    "total_tests"} (total_tests = node_tests + tri_tests, the heatmaps' total), in ray
+    order (primary: row-major from the top-left pixel, so reshape(width, width) is an
+    image). A scene with no included triangles has no rays: every array is empty."""
 
     def __init__(self, result, counts):
         super().__init__(result)
+        for c in counts.values():
+            # uint32 + uint32 stays uint32, as the heatmap writer's sum of the same counters.
+            total = c["node_tests"] + c["tri_tests"]
+            total.setflags(write=False)
+            c["total_tests"] = total
         self.counts = counts
 
 
 def evaluate(scene, tree, rays=("primary", "diffuse"), width=256, threads=0, embree_native=True, epo=False,
              exact_rays=_bvhlab.default_exact_rays, camera="framed", layout=None, kernel="", ct=None, ci=None,
-             debug_out=""):
+             debug_out="", heatmap_dir=None, quiet=False):
     """Traces ray sets (a list, or comma-separated text as --rays takes it) through tree,
     as `bvhlab eval` does with the same options: width primary rays per side, Embree's
     native BVH beside it unless embree_native=False, EPO when epo, exact_rays rays per set
     checked exactly, layout defaulting to the tree's own (build(..., layout=...)),
     kernel "" for the fastest this CPU runs, ct/ci defaulting to the pipeline's (1 and 1
-    for a tree read from a file). Returns an Evaluation."""
+    for a tree read from a file). width, threads, exact_rays, ct and ci are checked
+    against the ranges of --width, --threads, --exact-rays, --ct and --ci. heatmap_dir:
+    write the primary rays' heatmaps there, as --heatmap does (adds primary to rays).
+    quiet: no warnings about rays that disagree with the reference on stderr (the
+    result still counts them). Returns an Evaluation."""
     result, counts = _bvhlab.evaluate(scene, tree, rays, width, threads, embree_native, epo, exact_rays, camera,
-                                      layout, kernel, ct, ci, str(debug_out))
+                                      layout, kernel, ct, ci, os.fspath(debug_out),
+                                      "" if heatmap_dir is None else os.fspath(heatmap_dir), quiet)
     return Evaluation(result, counts)
 
 
@@ -81,7 +95,7 @@ def load_results(path):
     flattened by the same C++ code that writes results.csv."""
     import pandas
 
-    text = _bvhlab.results_csv(str(path))
+    text = _bvhlab.results_csv(os.fspath(path))
     if text.strip() == "":
         return pandas.DataFrame()
     # The call docs/experiments.md gives for results.csv: only an empty cell is missing,
