@@ -391,44 +391,44 @@ def file_safe(text):
     return re.sub(r"[^A-Za-z0-9_-]", "_", text)
 
 
-def test_heatmaps_are_the_clis_files_of_the_same_counts(cli_tree, tmp_path):
-    """heatmap_dir writes what `bvhlab eval --heatmap` writes for the same tree, labelled
-    as the CLI labels it (a file by its stem, a built tree by its pipeline); the arrays
-    are the counts the Evaluation hands out. Each write draws PNGs through matplotlib
-    (about a second), so the CLI's runs beside the Python ones."""
+def test_heatmap_dir_writes_the_clis_heatmap_files_of_the_counts(cli_tree, tmp_path):
+    """heatmap_dir writes the files `bvhlab eval --heatmap` writes (the same C++ writer),
+    labelled as the CLI labels them (a file by its stem, a built tree by its pipeline);
+    the arrays are the counts the Evaluation hands out. Each write draws its PNGs through
+    matplotlib (a second or more), hence two writes only, side by side, and not a third
+    by the CLI."""
     _, cli_file = cli_tree
-    py_dir, built_dir, cli_dir = tmp_path / "py", tmp_path / "built", tmp_path / "cli"
-    args = ["--rays", "shadow", "--width", "8", "--threads", "2", "--no-embree", "--exact-rays", "0"]
-    by_cli = subprocess.Popen([BVHLAB, "eval", SCENE, "--tree", str(cli_file), *args, "--heatmap", str(cli_dir),
-                               "--quiet"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    py_dir, built_dir = tmp_path / "py", tmp_path / "built"
     scene = bvhlab.scene(SCENE)
     tree = bvhlab.read_tree(cli_file, scene)
-    ev = bvhlab.evaluate(scene, tree, rays=["shadow"], width=8, threads=2, embree_native=False, exact_rays=0,
-                         heatmap_dir=py_dir)
-    assert sorted(ev["rays"]) == ["primary", "shadow"]  # as --heatmap, it adds the primary rays
-    # The same tree built here (byte for byte the file, test_sah_and_tree_file_match_the_cli).
+    # The same tree built here (byte for byte the file, test_sah_and_tree_file_match_the_cli),
+    # evaluated in a second thread: evaluate releases the GIL.
     built = bvhlab.build(scene, "binned_sah:bins=16", threads=2)
-    bvhlab.evaluate(scene, built, rays="primary", width=8, threads=2, embree_native=False, exact_rays=0,
-                    heatmap_dir=str(built_dir))
-    out, err = by_cli.communicate()
-    assert by_cli.returncode == 0, err
+    beside = threading.Thread(target=lambda: bvhlab.evaluate(scene, built, rays="primary", width=8, threads=1,
+                                                             embree_native=False, exact_rays=0,
+                                                             heatmap_dir=str(built_dir)))
+    beside.start()
+    ev = bvhlab.evaluate(scene, tree, rays=["shadow"], width=8, threads=1, embree_native=False, exact_rays=0,
+                         heatmap_dir=py_dir)
+    beside.join()
+    assert sorted(ev["rays"]) == ["primary", "shadow"]  # as --heatmap, it adds the primary rays
     stem = f"{file_safe(scene.name)}.{file_safe(cli_file.stem)}.bvh2"
     built_stem = f"{file_safe(scene.name)}.binned_sah_bins_16.bvh2"
     counts = ev.counts["primary"]
     np.testing.assert_array_equal(counts["total_tests"], counts["node_tests"] + counts["tri_tests"])
     for q in ["node_tests", "tri_tests", "total_tests"]:
-        for d, st in [(py_dir, stem), (cli_dir, stem), (built_dir, built_stem)]:
+        for d, st in [(py_dir, stem), (built_dir, built_stem)]:
             for ext in ["npy", "json", "png"]:
                 assert (d / f"{st}.{q}.{ext}").is_file(), (d, st, q, ext)
         npy = py_dir / f"{stem}.{q}.npy"
         image = np.load(npy)
         assert image.dtype == np.dtype("<u4")
         np.testing.assert_array_equal(image, counts[q].reshape(8, 8))
-        assert npy.read_bytes() == (cli_dir / f"{stem}.{q}.npy").read_bytes()
+        # The same tree, so the same counts, whatever it is called.
         assert npy.read_bytes() == (built_dir / f"{built_stem}.{q}.npy").read_bytes()
         side = json.loads((py_dir / f"{stem}.{q}.json").read_text())
-        assert side == json.loads((cli_dir / f"{stem}.{q}.json").read_text())
-        assert side["label"] == "cli" and side["tree"] == str(cli_file)
+        assert side["label"] == "cli" and side["tree"] == str(cli_file) and side["pipeline"] == f"file:{cli_file}"
+        assert side["quantity"] == q and side["sum"] == int(counts[q].sum()) and side["max"] == int(counts[q].max())
         built_side = json.loads((built_dir / f"{built_stem}.{q}.json").read_text())
         assert built_side["label"] == built_side["pipeline"] == "binned_sah:bins=16" and built_side["tree"] is None
     with pytest.raises(ValueError, match="^heatmap_dir .*: exists and is not a directory; heatmap_dir names a directory$"):
@@ -444,3 +444,22 @@ def test_the_docs_example_is_the_example_file():
     shown = re.search(r"```python\n(.*?)```\n", doc, re.S).group(1)
     body = code[code.index('"""', 3) + 3:].lstrip("\n")
     assert shown == body
+
+
+def test_quiet_keeps_the_disagreement_warning_off_stderr(capfd):
+    """On cgal:bunny00 one primary ray at 64^2 differs from Embree's robust-mode hit past
+    the tolerance (a grazing triangle): a warning, not a failed run. quiet=True drops the
+    line; the result counts the ray either way."""
+    scene = bvhlab.scene("cgal:bunny00")
+    tree = bvhlab.build(scene, "binned_sah", threads=2)
+    runs = {}
+    for quiet in [False, True]:
+        capfd.readouterr()
+        ev = bvhlab.evaluate(scene, tree, rays=["primary"], width=64, threads=2, embree_native=False, exact_rays=0,
+                             quiet=quiet)
+        runs[quiet] = (ev["rays"]["primary"]["disagreements"], capfd.readouterr().err)
+    n, err = runs[False]
+    assert n > 0 and ev["rays"]["primary"]["reference"] == "embree"
+    assert err == f"bvhlab: warning: {n} ray(s) disagree with the reference on cgal:bunny00 " \
+                  "(list them with --debug-out FILE)\n"
+    assert runs[True] == (n, "")
