@@ -75,8 +75,8 @@ py::dtype node_dtype() {
 
 // A numeric argument checked as the CLI checks the same option, with the same range and
 // CLI11's message (experiments/option_ranges.hpp). Taken as a Python object, not as a
-// C++ unsigned or float: pybind11 would refuse -1 with a TypeError dumping the signature
-// and silently narrow 10**30 or accept NaN. The value is read from the text the range
+// C++ unsigned or float: pybind11 would refuse -1 or 10**30 with a TypeError dumping the
+// signature, and take NaN or a negative ct. The value is read from the text the range
 // check read, so it is the value the CLI gets for the same digits.
 template <class T>
 T checked(const py::handle& v, const char* name, const OptionRange<T>& r) {
