@@ -45,6 +45,9 @@ TEST_CASE("cli: usage errors are one line with the prefix, exit 2", "[cli]") {
       {{"build", "proc:single", "--builder", "median", "--threads", "2000"}, "--threads"},
       {{"build", "proc:single", "--builder", "median", "--bogus"}, "--bogus"},
       {{"eval", "proc:single", "--tree", "x.bvh", "--ct", "-1"}, "--ct"},
+      // CLI11's Range lets NaN through (it compares false with both bounds); ours does not.
+      {{"eval", "proc:single", "--tree", "x.bvh", "--ct", "nan"}, "--ct: Value nan not in range"},
+      {{"eval", "proc:single", "--tree", "x.bvh", "--ci", "nan"}, "--ci: Value nan not in range"},
   });
   const CmdResult v = run_cmd({"--version"});
   CHECK(v.code == 0);
