@@ -251,6 +251,12 @@ void add_evaluation(Json& j, const Scene& scene, const Tree& tree, const EvalSpe
     if (spec.layout != "bvh2") make_layout(j, scene, tree, spec, threads, ct, ci);  // the layout block alone
     return;
   }
+  // Before the rays: a heatmap that would replace another source's costs no tracing.
+  if (!spec.heatmap.dir.empty())
+    check_heatmap_source(spec.heatmap,
+                         {scene.name, hash_hex(scene_hash(scene)), j.at("pipeline").get<std::string>(), spec.heatmap.tree,
+                          spec.layout, to_string(spec.camera), spec.width, spec.width},
+                         spec.heatmap.option);
   const LayoutTracer lt = make_layout(j, scene, tree, spec, threads, ct, ci);
   EvalOptions eo;
   eo.rays.width = eo.rays.height = spec.width;
@@ -493,6 +499,14 @@ int cmd_eval(const EvalCliOptions& o) {
   const CameraKind camera = parse_camera(o.camera);  // before the scene: a typo costs nothing
   const Layout layout = Layout::parse(o.layout);
   if (layout.config.width != 2) pick_kernel(int(layout.config.width), o.kernel);
+  HeatmapSpec hm;
+  if (heatmap) {
+    hm = {o.heatmap_dir, std::filesystem::path(o.tree_in).stem().string(), o.tree_in, "--heatmap"};
+    // Before the scene loads, by the scene's name as given (the hash is checked once it
+    // is loaded, in add_evaluation).
+    check_heatmap_source(hm, {o.scene, "", "file:" + o.tree_in, o.tree_in, o.layout, to_string(camera), o.width, o.width},
+                         hm.option);
+  }
   const Scene scene = load_scene(o.scene, o.quiet);
   const TreeFile f = read_tree(o.tree_in);
   expect_tree_matches(f, scene, o.tree_in);
@@ -506,7 +520,7 @@ int cmd_eval(const EvalCliOptions& o) {
   spec.camera = camera;
   spec.layout = o.layout;
   spec.kernel = o.kernel;
-  if (heatmap) spec.heatmap = {o.heatmap_dir, std::filesystem::path(o.tree_in).stem().string(), o.tree_in};
+  spec.heatmap = hm;
   const EvalRun run = eval_tree(scene, f.tree, "file:" + o.tree_in, o.tree_in, spec, o.threads, o.ct, o.ci);
   const Json& j = run.result;
   if (!run.violations.empty()) {

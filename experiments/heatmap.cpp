@@ -6,6 +6,7 @@
 
 #include "core/error.hpp"
 #include "core/tree_io.hpp"
+#include "experiments/report.hpp"
 #include "experiments/plot_script.hpp"
 
 namespace bvhlab {
@@ -64,6 +65,62 @@ std::string encode_npy_u32(std::span<const uint32_t> values, uint32_t rows, uint
 
 std::string heatmap_stem(const std::string& scene, const std::string& label, const std::string& layout) {
   return file_safe(scene) + "." + file_safe(label) + "." + file_safe(layout);
+}
+
+namespace {
+
+// Two spellings of one tree file (./a.bvh, a.bvh) are one source.
+bool same_tree(const std::string& a, const std::string& b) {
+  if (a == b) return true;
+  std::error_code ec;
+  return std::filesystem::equivalent(a, b, ec) && !ec;
+}
+
+}  // namespace
+
+void check_heatmap_source(const HeatmapSpec& spec, const HeatmapSource& src, const std::string& option) {
+  namespace fs = std::filesystem;
+  if (spec.dir.empty()) return;
+  const std::string stem = heatmap_stem(src.scene, spec.label, src.layout);
+  for (const std::string& quantity : heatmap_quantities()) {
+    const std::string path = (fs::path(spec.dir) / (stem + "." + quantity + ".json")).string();
+    std::error_code ec;
+    if (!fs::exists(path, ec)) continue;
+    const std::string redo = "; choose another " + option + " directory or remove " +
+                             (fs::path(spec.dir) / stem).string() + ".*";
+    Json old;
+    try {
+      old = read_json_file(path);
+    } catch (const InputError&) {
+    }
+    if (!old.is_object() || old.value("schema", "") != kHeatmapSchema)
+      throw InputError(option + " " + spec.dir + ": " + path + " exists and is not a " + kHeatmapSchema +
+                       " sidecar" + redo);
+    std::string differs;
+    auto add = [&](const std::string& what, const std::string& was, const std::string& now) {
+      differs += (differs.empty() ? "" : "; ") + what + " " + (was.empty() ? "(none)" : was) + " there, " +
+                 (now.empty() ? "(none)" : now) + " now";
+    };
+    auto text = [](const Json& j) { return j.is_string() ? j.get<std::string>() : j.is_null() ? "" : j.dump(); };
+    const Json& scene = old.contains("scene") && old["scene"].is_object() ? old["scene"] : Json::object();
+    const std::string old_tree = text(old.value("tree", Json(nullptr)));
+    if (text(scene.value("name", Json(nullptr))) != src.scene) add("scene", text(scene.value("name", Json(nullptr))), src.scene);
+    if (!src.scene_hash.empty() && text(scene.value("hash", Json(nullptr))) != src.scene_hash)
+      add("scene hash", text(scene.value("hash", Json(nullptr))), src.scene_hash);
+    if (old_tree.empty() != src.tree.empty() || (!src.tree.empty() && !same_tree(old_tree, src.tree)))
+      add("tree file", old_tree, src.tree);
+    else if (src.tree.empty() && text(old.value("pipeline", Json(nullptr))) != src.pipeline)
+      add("pipeline", text(old.value("pipeline", Json(nullptr))), src.pipeline);
+    if (text(old.value("layout", Json(nullptr))) != src.layout) add("layout", text(old.value("layout", Json(nullptr))), src.layout);
+    const Json& cam = old.contains("camera") && old["camera"].is_object() ? old["camera"] : Json::object();
+    if (text(cam.value("name", Json(nullptr))) != src.camera) add("camera", text(cam.value("name", Json(nullptr))), src.camera);
+    const std::string was_res = text(old.value("width", Json(nullptr))) + "x" + text(old.value("height", Json(nullptr)));
+    const std::string now_res = std::to_string(src.width) + "x" + std::to_string(src.height);
+    if (was_res != now_res) add("resolution", was_res, now_res);
+    if (!differs.empty())
+      throw InputError(option + " " + spec.dir + ": " + path + " holds the heatmap of another source (" + differs +
+                       ")" + redo);
+  }
 }
 
 std::vector<std::string> write_heatmaps(const HeatmapSpec& spec, const Json& j, const std::string& layout,

@@ -27,6 +27,7 @@ struct HeatmapSpec {
   std::string dir;    // empty: no heatmaps
   std::string label;  // names the tree in file names and charts: a tree file's stem, or the pipeline
   std::string tree;   // the tree file the tree was read from; empty for a tree built in this run
+  std::string option = "--heatmap";  // the option that named dir, for messages ("--out" for bvhlab run)
 };
 
 // "node_tests", "tri_tests", "total_tests" (their sum), in that order.
@@ -37,6 +38,26 @@ std::string encode_npy_u32(std::span<const uint32_t> values, uint32_t rows, uint
 
 // SCENE.LABEL.LAYOUT, each part with anything but [A-Za-z0-9_-] turned into '_'.
 std::string heatmap_stem(const std::string& scene, const std::string& label, const std::string& layout);
+
+// What a heatmap is of. Its file name holds the scene, the label and the layout only,
+// so two sources that differ elsewhere (the tree file's folder, the camera, the
+// resolution, the scene file's content) would write the same files.
+struct HeatmapSource {
+  std::string scene;
+  std::string scene_hash;  // empty: not known yet (the scene not loaded), not compared
+  std::string pipeline;
+  std::string tree;        // the tree file as given; empty for a tree built in this run
+  std::string layout;      // as the user wrote it
+  std::string camera;      // the camera's name (framed, legacy)
+  uint32_t width = 0, height = 0;
+};
+
+// InputError, one line, when spec.dir already holds a sidecar of src's file name from
+// another source: overwriting it would silently replace another tree's (or camera's)
+// heatmaps. The same source again passes (its counts are deterministic: the files come
+// out the same). `option` names what to change in the message ("--heatmap", "--out").
+// Reads only the sidecars; writes nothing.
+void check_heatmap_source(const HeatmapSpec& spec, const HeatmapSource& src, const std::string& option);
 
 // Writes the heatmaps of `counters` (the primary rays, in ray order) for the result `j`
 // (its scene, pipeline, layout, rays.primary.kernel and .camera) into spec.dir, then

@@ -22,6 +22,7 @@
 #include "core/tree_io.hpp"
 #include "datasets/scenes.hpp"
 #include "experiments/commands.hpp"
+#include "experiments/heatmap.hpp"
 #include "experiments/results_csv.hpp"
 #include "experiments/summary.hpp"
 
@@ -134,6 +135,23 @@ void check_out_dir(const std::string& dir, const std::string& name) {
 
 namespace {
 
+// Where a configuration's heatmaps go: OUT/heatmaps, named by the pipeline.
+HeatmapSpec heatmap_spec(const std::string& out_dir, const RunConfig& c) {
+  return {(fs::path(out_dir) / "heatmaps").string(), c.pipeline, "", "--out"};
+}
+
+// A finished configuration whose heatmaps were asked for but are gone (removed by
+// hand, or never drawn): its result alone would leave plot without them.
+bool heatmaps_missing(const std::string& out_dir, const RunConfig& c, const Json& result) {
+  if (!c.heatmaps || !result.contains("rays") || !result.contains("scene")) return false;
+  const HeatmapSpec h = heatmap_spec(out_dir, c);
+  const std::string stem = heatmap_stem(result["scene"].value("name", c.scene), h.label, c.layout);
+  for (const std::string& q : heatmap_quantities())
+    for (const char* ext : {".npy", ".json", ".png"})
+      if (!fs::exists(fs::path(h.dir) / (stem + "." + q + ext))) return true;
+  return false;
+}
+
 // A finished configuration's result from an earlier run of this tool version, if its
 // run file is there and whole.
 std::optional<Json> earlier_result(const std::string& file, const RunConfig& c) {
@@ -181,7 +199,7 @@ class ConfigMeasurer {
         e.layout = c.layout;
         // Named by the pipeline; the counts do not depend on the thread count, so the
         // configurations of a threads sweep write the same bytes.
-        if (c.heatmaps) e.heatmap = {(fs::path(out_dir_) / "heatmaps").string(), c.pipeline, ""};
+        if (c.heatmaps) e.heatmap = heatmap_spec(out_dir_, c);
         const Pipeline p = Pipeline::parse(c.pipeline);
         add_evaluation(r, c.refit_to.empty() ? loaded_ : target_, built_->tree, e, r["build"]["threads"].get<unsigned>(),
                        p.common().ct, p.common().ci);
@@ -248,6 +266,14 @@ int cmd_run(const std::string& experiment_path, const RunnerOptions& o) {
   }
   if (o.out_dir.empty()) throw InputError("run: --out DIR is required (where the results go)");
   check_out_dir(o.out_dir, e.name);
+  // Before any build: heatmaps this run would write over another source's (a resumed
+  // run with another primary_width, another scene of the same name). The scene's hash
+  // is checked again once it is loaded, before its rays.
+  for (const RunConfig* c : mine)
+    if (c->heatmaps)
+      check_heatmap_source(heatmap_spec(o.out_dir, *c),
+                           {c->scene, "", c->pipeline, "", c->layout, to_string(CameraKind::Framed), c->width, c->width},
+                           "--out");
   std::error_code ec;
   fs::create_directories(fs::path(o.out_dir) / "runs", ec);
   if (ec) throw InputError(o.out_dir + ": cannot create output directory (" + ec.message() + ")");
@@ -261,7 +287,7 @@ int cmd_run(const std::string& experiment_path, const RunnerOptions& o) {
   for (size_t i = 0; i < mine.size(); ++i) {
     const RunConfig& c = *mine[i];
     const std::string file = (fs::path(o.out_dir) / "runs" / (c.id() + ".json")).string();
-    if (auto prev = earlier_result(file, c)) {
+    if (auto prev = earlier_result(file, c); prev && !heatmaps_missing(o.out_dir, c, *prev)) {
       results.push_back(std::move(*prev));
       continue;
     }
