@@ -62,6 +62,12 @@ TEST_CASE("cli: output paths are checked before the work", "[cli]") {
       {{"stress", "--scene", "proc:single", "--markdown", d}, "is a directory"},
       {{"advise", "proc:single", "--rays", "10", "--json", "/proc/a.json"}, "cannot write"},
       {{"export", "proc:single", "--out", d}, "is a directory"},
+      // Directory options: created with their parents later, so the nearest existing
+      // one must be writable now (plot --out /proc/figs was a Python traceback).
+      {{"plot", "x.json", "--out", "/proc/figs"}, "--out /proc/figs: cannot write in /proc"},
+      {{"plot", "x.json", "--out", "/proc/figs/a/b"}, "--out /proc/figs/a/b: cannot write in /proc"},
+      {{"eval", "proc:single", "--tree", "x.bvh", "--heatmap", "/proc/hm"}, "--heatmap /proc/hm: cannot write"},
+      {{"run", "x.json", "--out", "/proc/run"}, "--out /proc/run: cannot write"},
   });
   // plot --out onto a file: a usage error, not a Python traceback.
   const std::string file = d + "/a_file";

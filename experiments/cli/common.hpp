@@ -52,7 +52,8 @@ void add_quiet(CLI::App* app, bool& quiet, const std::string& what = "no table o
 // can be written: not a directory, in an existing directory where a file can be
 // created. "-" (stdout) is accepted where `allow_stdout`. Empty: nothing to check.
 void check_output_file(const std::string& path, const std::string& option, bool allow_stdout = true);
-// `dir` (for `option`) is a directory or can be created: no file of that name.
+// `dir` (for `option`) is a directory, or can be created with its missing parents: no
+// file of that name or above it, and its nearest existing ancestor can be written in.
 void check_output_dir(const std::string& dir, const std::string& option);
 
 // The subcommands, one file each.

@@ -22,6 +22,7 @@ void add_run(Commands& c) {
   add_quiet(a, o->runner.quiet, "no progress line, no table");
   cmd.run = [o] {
     parse_shard(o->shard, o->runner.shard, o->runner.shards);
+    if (!o->runner.dry_run) check_output_dir(o->runner.out_dir, "--out");
     return cmd_run(o->experiment, o->runner);
   };
 }
