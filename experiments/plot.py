@@ -6,9 +6,11 @@ Inputs, one or more files, charted together:
   bvhlab.result/1 (one result of `bvhlab build --json` or `bvhlab eval --json`),
   bvhlab.advice/1 (`bvhlab advise --json`: its own chart, below),
   heatmaps of `bvhlab eval --heatmap DIR`: DIR itself, its .npy files or their .json
-     sidecars (bvhlab.heatmap/1), all of one scene, resolution and camera.
-A missing file, one that is none of these, or heatmaps that cannot share a figure: one
-line on stderr, exit 2, nothing written.
+     sidecars (bvhlab.heatmap/1); grouped by scene, resolution and camera, one
+     figure set per group,
+  a `bvhlab run` directory: its results.json, and its heatmaps/ where it has them.
+A missing file, or one that is none of these: one line on stderr, exit 2, nothing
+written.
 
 Charts, each drawn only where the results hold its data (PNG and SVG):
   speed_vs_quality_<scene>: build time (log x, min-max error bars) against SAH and,
@@ -35,11 +37,13 @@ Charts, each drawn only where the results hold its data (PNG and SVG):
      per build (its bvh2 one where there is one), as the layout changes no build;
   advice_<scene> (advice files): predicted total time (build + N x per-ray) against
      the ray count N per pipeline, the asked N and the crossovers marked;
-  heatmaps_<scene>_<quantity>[_log] (heatmaps): per quantity (node_tests, tri_tests,
-     total_tests), every tree's heatmap side by side on one turbo colour scale (--log:
-     logarithmic, 0 grey), one colour bar;
-  heatmap_diff_<scene>_<quantity>_<A>_minus_<B> (--diff A,B): A - B per pixel, a
-     diverging map white at 0 on a range symmetric about it (red: A costs more).
+  heatmaps_<group>_<quantity>[_log] (heatmaps): per group and quantity (node_tests,
+     tri_tests, total_tests), every tree's heatmap side by side on one turbo colour
+     scale (--log: logarithmic, 0 grey), one colour bar; <group> is the scene, with
+     _<width>x<height>_<camera> where one call holds that scene at several;
+  heatmap_diff_<group>_<quantity>_<A>_minus_<B> (--diff A,B): A - B per pixel, a
+     diverging map white at 0 on a range symmetric about it (red: A costs more), in
+     each group holding both A and B (refused where none does).
 --single (what eval --heatmap runs) draws each heatmap alone as the PNG its sidecar
 names, and nothing else.
 Every chart skipped is printed with the reason. charts.json (bvhlab.charts/1) lists
@@ -119,7 +123,15 @@ def load_inputs(paths):
     results, advice, heatmaps = [], [], []
     for path in paths:
         if os.path.isdir(path):
-            heatmaps += heatmaps_in_dir(path)
+            # A `bvhlab run` directory: its results, and its heatmaps where it has them.
+            run_results, run_heatmaps = os.path.join(path, "results.json"), os.path.join(path, "heatmaps")
+            if os.path.isfile(run_results):
+                r, a, _ = load_inputs([run_results])
+                results, advice = results + r, advice + a
+                if os.path.isdir(run_heatmaps):
+                    heatmaps += heatmaps_in_dir(run_heatmaps, allow_empty=True)
+            else:
+                heatmaps += heatmaps_in_dir(path)
             continue
         if path.endswith(".npy"):
             heatmaps.append(load_heatmap(path[:-len(".npy")] + ".json"))
@@ -1253,7 +1265,7 @@ def load_heatmap(path, side=None):
     return {"path": path, "side": side, "data": data}
 
 
-def heatmaps_in_dir(d):
+def heatmaps_in_dir(d, allow_empty=False):
     found = []
     for name in sorted(os.listdir(d)):
         path = os.path.join(d, name)
@@ -1262,43 +1274,49 @@ def heatmaps_in_dir(d):
         data = read_json(path)
         if isinstance(data, dict) and data.get("schema") == HEATMAP_SCHEMA:
             found.append(load_heatmap(path, data))
-    if not found:
+    if not found and not allow_empty:
         fail(f"{d}: holds no heatmaps (the .json sidecars bvhlab eval --heatmap writes)")
     return found
 
 
-def check_heatmaps(hms):
-    """One figure shows one picture: every heatmap of one scene, resolution and camera.
-    Repeated files (a directory and a file in it) count once. Sets each one's name."""
-    seen, unique = set(), []
+def heatmap_groups(hms):
+    """One figure shows one picture: the heatmaps of one scene (name and hash),
+    resolution and camera form a group; each group gets its own figures. Repeated files
+    (a directory and a file in it) count once. Sets each heatmap's name (unique in its
+    group) and returns [{"tag", "heatmaps"}], "tag" naming the group's figures."""
+    seen, groups = set(), {}
     for h in hms:
         real = os.path.realpath(h["path"])
-        if real not in seen:
-            seen.add(real)
-            unique.append(h)
-    first = unique[0]
-
-    def what(h):
+        if real in seen:
+            continue
+        seen.add(real)
         s = h["side"]
-        return {"scene": f"{s['scene']['name']} (hash {s['scene'].get('hash')})",
-                "resolution": f"{s['width']}x{s['height']}",
-                "camera": (s["camera"] or {}).get("name")}
-    for h in unique[1:]:
-        a, b = what(first), what(h)
-        for k in ("scene", "resolution", "camera"):
-            if a[k] != b[k]:
-                fail(f"heatmaps of different {k}s cannot share a figure: {first['path']} ({a[k]}) and "
-                     f"{h['path']} ({b[k]})")
-    one_layout = len({h["side"]["layout"] for h in unique}) == 1
-    by_key = {}
-    for h in unique:
-        s = h["side"]
-        h["name"] = s["label"] if one_layout else f"{s['label']} [{s['layout']}]"
-        key = (h["name"], s["quantity"])
-        if key in by_key:
-            fail(f"two heatmaps of {h['name']} ({s['quantity']}): {by_key[key]['path']} and {h['path']}")
-        by_key[key] = h
-    return unique
+        key = (s["scene"]["name"], s["scene"].get("hash"), s["width"], s["height"], (s["camera"] or {}).get("name"))
+        groups.setdefault(key, []).append(h)
+    # By the scene alone, as before groups, unless one call holds a scene at several
+    # resolutions or cameras (or two scenes of one name): their figures need more.
+    per_scene = {}
+    for key in groups:
+        per_scene.setdefault(safe(key[0]), []).append(key)
+    out = []
+    for key, members in groups.items():
+        name, digest, width, height, camera = key
+        tag = safe(name)
+        if len(per_scene[tag]) > 1:
+            tag += f"_{width}x{height}_{safe(str(camera))}"
+            if sum(1 for k in per_scene[safe(name)] if k[2:] == key[2:]) > 1:
+                tag += f"_{safe(str(digest))}"
+        one_layout = len({h["side"]["layout"] for h in members}) == 1
+        by_key = {}
+        for h in members:
+            s = h["side"]
+            h["name"] = s["label"] if one_layout else f"{s['label']} [{s['layout']}]"
+            k = (h["name"], s["quantity"])
+            if k in by_key:
+                fail(f"two heatmaps of {h['name']} ({s['quantity']}): {by_key[k]['path']} and {h['path']}")
+            by_key[k] = h
+        out.append({"tag": tag, "heatmaps": members})
+    return out
 
 
 def resolve_name(token, hms):
@@ -1317,9 +1335,9 @@ def resolve_name(token, hms):
 
 
 def parse_diff(text, hms):
-    """(A, B) from "A,B"; a name may hold commas (a pipeline's parameters), so every
-    comma is tried as the separator."""
-    names = list(dict.fromkeys(h["name"] for h in hms))
+    """(A, B) from "A,B" in one group's heatmaps, or None where the group lacks either;
+    a name may hold commas (a pipeline's parameters), so every comma is tried as the
+    separator."""
     for i, c in enumerate(text):
         if c != ",":
             continue
@@ -1328,7 +1346,18 @@ def parse_diff(text, hms):
             if a == b:
                 fail(f"--diff {text}: names {a} twice")
             return a, b
-    fail(f"--diff {text}: not two of the heatmaps given, as A,B (they are: {', '.join(names)})")
+    return None
+
+
+def diffs_of(text, groups):
+    """--diff per group: [(group, A, B)] for every group holding both; refused where
+    none does."""
+    found = [(g, *ab) for g in groups for ab in [parse_diff(text, g["heatmaps"])] if ab]
+    if not found:
+        names = list(dict.fromkeys(h["name"] for g in groups for h in g["heatmaps"]))
+        where = " (in no one scene, resolution and camera)" if len(groups) > 1 else ""
+        fail(f"--diff {text}: not two of the heatmaps given, as A,B{where} (they are: {', '.join(names)})")
+    return found
 
 
 def quantities_of(hms):
@@ -1353,8 +1382,10 @@ def shown(data, log):
 
 
 def bar_label(quantity, log):
+    # Kept short: a colour bar is no taller than its image row, and a longer label
+    # ran off the figure's top.
     text = f"{QUANTITY_TEXT.get(quantity, quantity)} per pixel"
-    return text + (" (log scale; grey: 0)" if log else "")
+    return text + (" (log; grey: 0)" if log else "")
 
 
 def image_axes(ax, title):
@@ -1373,9 +1404,10 @@ def stats_text(data):
     return f"mean {data.mean():.2f}, max {int(data.max())}"
 
 
-def chart_heatmaps(hms, o, log):
-    """Per quantity, every tree's heatmap side by side on one colour scale."""
-    scene = hms[0]["side"]["scene"]["name"]
+def chart_heatmaps(group, o, log):
+    """Per quantity, every tree's heatmap of one group side by side on one colour scale.
+    No machine in the title: the counts do not depend on it."""
+    hms, tag = group["heatmaps"], group["tag"]
     for q in quantities_of(hms):
         panels = [h for h in hms if h["side"]["quantity"] == q]
         vmax = max(int(h["data"].max()) for h in panels)
@@ -1383,7 +1415,10 @@ def chart_heatmaps(hms, o, log):
         n = len(panels)
         ncols = min(n, 4)
         nrows = (n + ncols - 1) // ncols
-        fig, axes = plt.subplots(nrows, ncols, figsize=(3.6 * ncols + 1.2, 3.9 * nrows), squeeze=False, dpi=DPI)
+        # Constrained: the title and panel titles get their own room (one panel's figure
+        # is narrow, and the title ran into the panel's).
+        fig, axes = plt.subplots(nrows, ncols, figsize=(3.6 * ncols + 1.2, 3.9 * nrows), squeeze=False, dpi=DPI,
+                                 layout="constrained")
         flat = [ax for row in axes for ax in row]
         for ax in flat[n:]:
             ax.set_visible(False)
@@ -1391,33 +1426,34 @@ def chart_heatmaps(hms, o, log):
             im = ax.imshow(shown(h["data"], log), cmap=cmap, norm=norm, interpolation="nearest")
             image_axes(ax, f"{h['name']} ({h['side']['kernel']})\n{stats_text(h['data'])}")
         fig.colorbar(im, ax=flat[:n], shrink=0.85, label=bar_label(q, log))
-        fig.suptitle(f"{QUANTITY_TEXT.get(q, q)} per primary ray, one colour scale: {caption(panels[0])}\n{o.machine}",
+        fig.suptitle(f"{QUANTITY_TEXT.get(q, q)} per primary ray, one colour scale\n{caption(panels[0])}",
                      fontsize=10)
-        o.save(fig, f"heatmaps_{safe(scene)}_{q}" + ("_log" if log else ""),
+        o.save(fig, f"heatmaps_{tag}_{q}" + ("_log" if log else ""),
                {"cmap": HEATMAP_CMAP, "scale": "log" if log else "linear", "vmin": float(norm.vmin),
                 "vmax": float(norm.vmax),
                 "panels": [{"name": h["name"], "file": h["path"], "mean": float(h["data"].mean()),
                             "max": int(h["data"].max())} for h in panels]})
 
 
-def chart_heatmap_diff(hms, o, a, b):
-    """A minus B per pixel, per quantity both have, on a range symmetric about 0."""
-    scene = hms[0]["side"]["scene"]["name"]
+def chart_heatmap_diff(group, o, a, b):
+    """A minus B per pixel of one group, per quantity both have, on a range symmetric
+    about 0."""
+    hms, tag = group["heatmaps"], group["tag"]
     for q in quantities_of(hms):
         ha = next((h for h in hms if h["name"] == a and h["side"]["quantity"] == q), None)
         hb = next((h for h in hms if h["name"] == b and h["side"]["quantity"] == q), None)
         if not ha or not hb:
-            o.skip(f"heatmap_diff_{safe(scene)}_{q}: only one of {a} and {b} has a {q} heatmap")
+            o.skip(f"heatmap_diff_{tag}_{q}: only one of {a} and {b} has a {q} heatmap")
             continue
         d = ha["data"].astype(np.int64) - hb["data"].astype(np.int64)
         lim = max(1, int(np.abs(d).max()))
-        fig, ax = plt.subplots(figsize=(5.6, 4.9), dpi=DPI)
+        fig, ax = plt.subplots(figsize=(5.6, 4.9), dpi=DPI, layout="constrained")
         im = ax.imshow(d, cmap=DIFF_CMAP, norm=colors.Normalize(vmin=-lim, vmax=lim), interpolation="nearest")
         image_axes(ax, f"{a} minus {b}: mean {d.mean():+.3f}, range {int(d.min())} to {int(d.max())}\n"
                        f"red: {a} costs more, blue: {b} costs more")
         fig.colorbar(im, ax=ax, shrink=0.9, label=f"difference in {QUANTITY_TEXT.get(q, q)} per pixel")
-        fig.suptitle(f"{caption(ha)}\n{o.machine}", fontsize=9)
-        o.save(fig, f"heatmap_diff_{safe(scene)}_{q}_{safe(a)}_minus_{safe(b)}",
+        fig.suptitle(caption(ha), fontsize=9)
+        o.save(fig, f"heatmap_diff_{tag}_{q}_{safe(a)}_minus_{safe(b)}",
                {"cmap": DIFF_CMAP, "scale": "linear", "vmin": float(-lim), "vmax": float(lim), "center": 0.0,
                 "minuend": a, "subtrahend": b, "mean": float(d.mean())})
 
@@ -1451,24 +1487,29 @@ def main():
     load_registry(a.registry)
     results, advice, heatmaps = load_inputs(a.inputs)
     # Every check before the first file: a refused call writes nothing.
-    if heatmaps:
-        heatmaps = check_heatmaps(heatmaps)
-    elif a.log or a.diff:
+    groups = heatmap_groups(heatmaps) if heatmaps else []
+    if not heatmaps and (a.log or a.diff):
         fail(f"{'--log' if a.log else '--diff'}: applies to heatmaps, and none of the inputs is one")
-    diff = parse_diff(a.diff, heatmaps) if a.diff else None
+    diffs = diffs_of(a.diff, groups) if a.diff else []
+    try:
+        os.makedirs(a.out, exist_ok=True)
+    except OSError as e:
+        fail(f"--out {a.out}: cannot create the directory ({e.strerror})")
     import_matplotlib()
-    os.makedirs(a.out, exist_ok=True)
     if a.single:
-        draw_single_heatmaps(heatmaps, a.out)
+        draw_single_heatmaps([h for g in groups for h in g["heatmaps"]], a.out)
         return
     tool = next((r["tool"] for r in results if r.get("tool")), None)
     o = Output(a.out, machine_of(tool, a.machine or "unknown machine"))
     for data in advice:
         chart_advice(data, o)
-    if heatmaps:
-        chart_heatmaps(heatmaps, o, a.log)
-        if diff:
-            chart_heatmap_diff(heatmaps, o, *diff)
+    for g in groups:
+        chart_heatmaps(g, o, a.log)
+    for g, da, db in diffs:
+        chart_heatmap_diff(g, o, da, db)
+    for g in groups:
+        if a.diff and all(g is not d[0] for d in diffs):
+            o.skip(f"heatmap_diff_{g['tag']}_*: --diff {a.diff} names heatmaps these {g['tag']} ones do not hold")
     untimed = sorted({r["pipeline"] for r in results if not r.get("error") and not measured(r)})
     if untimed:
         o.skip(f"build-time charts of {listed(untimed)}: no timed build (a tree file read by eval); "

@@ -127,6 +127,26 @@ for label, layout, d, result in [("median", "bvh2", "hm", "median.json"), ("binn
           f"{d}/{stem}.total_tests: sum != (node_tests.mean + tri_tests.mean) x {n}")
     check(node.max() > node.min(), f"{d}/{stem}.node_tests: every pixel costs the same ({node.min()})")
 
+# One DIR never mixes sources silently: the same file names from another tree file,
+# camera or width are refused before any work, the files left as they were; the same
+# source again writes the same bytes (PNGs not redrawn: /bin/true stands in for the
+# interpreter that draws them, a second saved).
+NO_PNG = dict(os.environ, BVHLAB_PYTHON="/bin/true")
+hm_bytes = lambda: {n: open(w("hm", n), "rb").read() for n in sorted(os.listdir(w("hm")))}
+before = hm_bytes()
+os.makedirs(w("other"))
+shutil.copy(w("median.bvh"), w("other", "median.bvh"))
+median_side = w("hm", f"{STEM_SCENE}.median.bvh2.node_tests.json")
+refused(["eval", SCENE, "--tree", w("other", "median.bvh"), "--heatmap", w("hm"), "--json", w("x1.json")] + FAST,
+        w("x1.json"), median_side, f"tree file {w('median.bvh')} there, {w('other', 'median.bvh')} now",
+        "choose another --heatmap directory")
+refused(["eval", SCENE, "--tree", w("median.bvh"), "--camera", "legacy", "--heatmap", w("hm"), "--json", w("x2.json")]
+        + FAST, w("x2.json"), median_side, "camera framed there, legacy now")
+refused(["eval", SCENE, "--tree", w("median.bvh"), "--heatmap", w("hm"), "--json", w("x3.json")] + FAST[2:]
+        + ["--width", "32"], w("x3.json"), median_side, "resolution 64x64 there, 32x32 now")
+run(["eval", SCENE, "--tree", w("median.bvh"), "--heatmap", w("hm")] + FAST, env=NO_PNG)
+check(hm_bytes() == before, "eval --heatmap of the same tree again: the files changed")
+
 for q in QUANTITIES:
     pm, pb = (w("hm", f"{STEM_SCENE}.{t}.bvh2.{q}.png") for t in ("median", "binned_sah"))
     if os.path.isfile(pm) and os.path.isfile(pb):
@@ -134,9 +154,24 @@ for q in QUANTITIES:
     check(not np.array_equal(arrays.get(("hm", "median", "bvh2", q)), arrays.get(("hm", "binned_sah", "bvh2", q))),
           f"{q}: the median and binned_sah counts are the same")
 
-# plot: side by side on one scale, and the difference.
-run(["plot", w("hm"), "--out", w("fig"), "--diff", "median,binned_sah"])
-charts = {c["name"]: c for c in json.load(open(w("fig", "charts.json")))["charts"]}
+# plot: side by side on one scale, and the difference; in the same call a run
+# directory of two other scenes (its results charts, and one heatmap figure set per
+# scene, grouped apart from cgal:bunny00's), whose one pipeline has nothing to --diff
+# against. --out is created with its parents.
+multi = {"name": "heat_multi", "scenes": ["proc:grid:n=20", "proc:random:n=300"], "pipelines": ["median"],
+         "rays": ["primary"], "primary_width": 16, "runs": 1, "threads": [1], "heatmaps": True}
+json.dump(multi, open(w("multi.json"), "w"))
+run(["run", w("multi.json"), "--out", w("multi"), "--quiet"], env=NO_PNG)
+run(["plot", w("hm"), w("multi"), "--out", w("fig", "a", "b"), "--diff", "median,binned_sah"])
+fig_charts = json.load(open(w("fig", "a", "b", "charts.json")))
+charts = {c["name"]: c for c in fig_charts["charts"]}
+for g in ("proc_grid_n_20", "proc_random_n_300"):
+    for q in QUANTITIES:
+        check(f"heatmaps_{g}_{q}" in charts, f"plot of a two-scene run directory: no heatmaps_{g}_{q} ({sorted(charts)})")
+    check(not any(n.startswith(f"heatmap_diff_{g}") for n in charts), f"plot --diff: a {g} difference without binned_sah")
+    check(any(k.startswith(f"heatmap_diff_{g}_") for k in fig_charts["skipped"]), f"plot --diff: {g} not said skipped")
+check(any(n.startswith("speed_vs_quality_proc_grid") for n in charts),
+      f"plot of a run directory: no results charts ({sorted(charts)})")
 for q in QUANTITIES:
     m, b = arrays[("hm", "median", "bvh2", q)], arrays[("hm", "binned_sah", "bvh2", q)]
     name = f"heatmaps_{STEM_SCENE}_{q}"
@@ -157,11 +192,19 @@ for q in QUANTITIES:
         check(close(cs["mean"], float(d.mean())), f"{dname}: mean {cs['mean']} != {d.mean()}")
     for n in (name, dname):
         for ext in ("png", "svg"):
-            check(os.path.isfile(w("fig", f"{n}.{ext}")), f"plot: {n}.{ext} missing")
+            check(os.path.isfile(w("fig", "a", "b", f"{n}.{ext}")), f"plot: {n}.{ext} missing")
 npys = [w("hm", f"{STEM_SCENE}.{t}.bvh2.node_tests.npy") for t in ("median", "binned_sah")]
-run(["plot"] + npys + ["--out", w("figlog"), "--log"])
-c = {c["name"]: c for c in json.load(open(w("figlog", "charts.json")))["charts"]}.get(f"heatmaps_{STEM_SCENE}_node_tests_log")
-check(c is not None and c["colour_scale"]["scale"] == "log", "plot --log: no log-scale node_tests chart")
+# With the bvh4 one at 32x32 beside them: one scene at two widths, two groups named by
+# width and camera; --diff where both are, and the 32x32 group (no median) skipped.
+run(["plot"] + npys + [w("hm4", f"{STEM_SCENE}.binned_sah.bvh4.node_tests.json"), "--out", w("figlog"), "--log",
+                       "--diff", "median,binned_sah"])
+log_charts = {c["name"]: c for c in json.load(open(w("figlog", "charts.json")))["charts"]}
+c = log_charts.get(f"heatmaps_{STEM_SCENE}_64x64_framed_node_tests_log")
+check(c is not None and c["colour_scale"]["scale"] == "log", f"plot --log: no 64x64 log-scale node_tests chart")
+check(f"heatmaps_{STEM_SCENE}_32x32_framed_node_tests_log" in log_charts, "plot --log: no 32x32 chart")
+check(sorted(n for n in log_charts if n.startswith("heatmap_diff")) ==
+      [f"heatmap_diff_{STEM_SCENE}_64x64_framed_node_tests_median_minus_binned_sah"],
+      f"plot --diff over two widths: {sorted(log_charts)}")
 
 # An experiment's "heatmaps": the same trees give the same bytes, named by the pipeline;
 # on 2 threads, where eval traced the median tree on 1, so the bytes do not depend on
@@ -178,6 +221,23 @@ for t in ("median",):
         side = json.load(open(w("exp", "heatmaps", f"{name}.json")))
         check(side["pipeline"] == t and side["label"] == t and side["tree"] is None, f"run heatmaps: {name}.json {side}")
         check(os.path.isfile(w("exp", "heatmaps", f"{name}.png")), f"run heatmaps: {name}.png missing")
+# A resumed run measures again a finished configuration whose heatmaps are gone (was:
+# "0 measured now", and plot failing on the missing file), with the same bytes.
+gone = w("exp", "heatmaps", f"{STEM_SCENE}.median.bvh2.tri_tests.npy")
+os.remove(gone)
+p = run(["run", w("heat.json"), "--out", w("exp")], env=NO_PNG)
+check("1 measured now" in p.stdout, f"run resumed without a heatmap: {p.stdout.strip().splitlines()[-1:]}")
+check(os.path.isfile(gone) and open(gone, "rb").read() == open(w("hm", os.path.basename(gone)), "rb").read(),
+      f"run resumed: {gone} not written again as eval wrote it")
+# A resumed run that would write its heatmaps over another width's: refused before any
+# build, results.json as it was.
+results_before = open(w("exp", "results.json"), "rb").read()
+json.dump(dict(exp, primary_width=32), open(w("heat32.json"), "w"))
+refused(["run", w("heat32.json"), "--out", w("exp")], w("exp", "runs", "none"),
+        w("exp", "heatmaps", f"{STEM_SCENE}.median.bvh2.node_tests.json"), "resolution 64x64 there, 32x32 now",
+        "choose another --out directory")
+check(open(w("exp", "results.json"), "rb").read() == results_before, "run refused: results.json changed")
+
 exp["rays"] = ["diffuse"]
 json.dump(exp, open(w("heat_no_primary.json"), "w"))
 refused(["run", w("heat_no_primary.json"), "--out", w("exp2")], w("exp2"), "heatmaps", "primary")
@@ -186,12 +246,12 @@ refused(["run", w("heat_no_primary.json"), "--out", w("exp2")], w("exp2"), "heat
 run(["build", "proc:grid:n=20", "--builder", "median", "--tree", w("grid.bvh"), "--quiet"])
 # Only its .npy and .json are needed: /bin/true stands in for the interpreter that would
 # draw its PNGs, a second of the test saved.
-run(["eval", "proc:grid:n=20", "--tree", w("grid.bvh"), "--heatmap", w("grid")] + FAST,
-    env=dict(os.environ, BVHLAB_PYTHON="/bin/true"))
-grid = w("grid", "proc_grid_n_20.grid.bvh2.node_tests.json")
-small = w("hm4", f"{STEM_SCENE}.binned_sah.bvh4.node_tests.json")
-refused(["plot", w("hm"), grid, "--out", w("bad1")], w("bad1"), "scenes", grid)
-refused(["plot", npys[0], small, "--out", w("bad2")], w("bad2"), "resolutions", small)
+# --heatmap into a directory not there yet: created with its parents.
+run(["eval", "proc:grid:n=20", "--tree", w("grid.bvh"), "--heatmap", w("deep", "grid")] + FAST, env=NO_PNG)
+grid = w("deep", "grid", "proc_grid_n_20.grid.bvh2.node_tests.json")
+check(os.path.isfile(grid), f"eval --heatmap into a new nested directory: no {grid}")
+refused(["plot", grid, "--out", w("bad1"), "--diff", "median,binned_sah"], w("bad1"), "median,binned_sah")
+refused(["plot", grid, "--out", "/proc/figs"], "/proc/figs", "/proc/figs")
 refused(["plot", w("hm", "nothing.npy"), "--out", w("bad3")], w("bad3"), "nothing.npy")
 os.makedirs(w("lonely"))
 shutil.copy(npys[0], w("lonely", "x.npy"))
