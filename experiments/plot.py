@@ -43,7 +43,9 @@ Charts, each drawn only where the results hold its data (PNG and SVG):
      _<width>x<height>_<camera> where one call holds that scene at several;
   heatmap_diff_<group>_<quantity>_<A>_minus_<B> (--diff A,B): A - B per pixel, a
      diverging map white at 0 on a range symmetric about it (red: A costs more), in
-     each group holding both A and B (refused where none does).
+     each group holding both A and B (refused where none does); the range is +- the
+     largest |A - B|, or with --diff-range P its P-th percentile (pixels beyond drawn
+     in the end colours).
 --single (what eval --heatmap runs) draws each heatmap alone as the PNG its sidecar
 names, and nothing else.
 Every chart skipped is printed with the reason. charts.json (bvhlab.charts/1) lists
@@ -1435,9 +1437,11 @@ def chart_heatmaps(group, o, log):
                             "max": int(h["data"].max())} for h in panels]})
 
 
-def chart_heatmap_diff(group, o, a, b):
+def chart_heatmap_diff(group, o, a, b, percentile=None):
     """A minus B per pixel of one group, per quantity both have, on a range symmetric
-    about 0."""
+    about 0: +- the largest absolute difference, or its `percentile` (--diff-range),
+    so that a few outlier pixels do not wash out the rest (those beyond are drawn in
+    the end colours)."""
     hms, tag = group["heatmaps"], group["tag"]
     for q in quantities_of(hms):
         ha = next((h for h in hms if h["name"] == a and h["side"]["quantity"] == q), None)
@@ -1446,16 +1450,18 @@ def chart_heatmap_diff(group, o, a, b):
             o.skip(f"heatmap_diff_{tag}_{q}: only one of {a} and {b} has a {q} heatmap")
             continue
         d = ha["data"].astype(np.int64) - hb["data"].astype(np.int64)
-        lim = max(1, int(np.abs(d).max()))
+        lim = max(1, int(np.abs(d).max())) if percentile is None else \
+            max(1.0, float(np.percentile(np.abs(d), percentile)))
         fig, ax = plt.subplots(figsize=(5.6, 4.9), dpi=DPI, layout="constrained")
         im = ax.imshow(d, cmap=DIFF_CMAP, norm=colors.Normalize(vmin=-lim, vmax=lim), interpolation="nearest")
-        image_axes(ax, f"{a} minus {b}: mean {d.mean():+.3f}, range {int(d.min())} to {int(d.max())}\n"
+        clipped = "" if percentile is None else f"; colours clipped at the {percentile:g}th percentile, +-{lim:g}"
+        image_axes(ax, f"{a} minus {b}: mean {d.mean():+.3f}, range {int(d.min())} to {int(d.max())}{clipped}\n"
                        f"red: {a} costs more, blue: {b} costs more")
         fig.colorbar(im, ax=ax, shrink=0.9, label=f"difference in {QUANTITY_TEXT.get(q, q)} per pixel")
         fig.suptitle(caption(ha), fontsize=9)
         o.save(fig, f"heatmap_diff_{tag}_{q}_{safe(a)}_minus_{safe(b)}",
                {"cmap": DIFF_CMAP, "scale": "linear", "vmin": float(-lim), "vmax": float(lim), "center": 0.0,
-                "minuend": a, "subtrahend": b, "mean": float(d.mean())})
+                "minuend": a, "subtrahend": b, "mean": float(d.mean()), "range_percentile": percentile})
 
 
 def draw_single_heatmaps(hms, out):
@@ -1482,6 +1488,8 @@ def main():
     ap.add_argument("--registry", default="", help="bvhlab builders --json output (bvhlab plot passes it)")
     ap.add_argument("--log", action="store_true", help="heatmaps on a log colour scale")
     ap.add_argument("--diff", default="", metavar="A,B", help="also heatmap A minus heatmap B")
+    ap.add_argument("--diff-range", type=float, default=None, metavar="P",
+                    help="the difference's colour range: the P-th percentile of |A - B| (default: its maximum)")
     ap.add_argument("--single", action="store_true", help="each heatmap alone, as its sidecar's PNG (eval --heatmap)")
     a = ap.parse_args()
     load_registry(a.registry)
@@ -1491,6 +1499,8 @@ def main():
     if not heatmaps and (a.log or a.diff):
         fail(f"{'--log' if a.log else '--diff'}: applies to heatmaps, and none of the inputs is one")
     diffs = diffs_of(a.diff, groups) if a.diff else []
+    if a.diff_range is not None and (not a.diff or not 0 < a.diff_range <= 100):
+        fail(f"--diff-range {a.diff_range:g}: " + ("a percentile in (0, 100]" if a.diff else "applies to --diff"))
     try:
         os.makedirs(a.out, exist_ok=True)
     except OSError as e:
@@ -1506,7 +1516,7 @@ def main():
     for g in groups:
         chart_heatmaps(g, o, a.log)
     for g, da, db in diffs:
-        chart_heatmap_diff(g, o, da, db)
+        chart_heatmap_diff(g, o, da, db, a.diff_range)
     for g in groups:
         if a.diff and all(g is not d[0] for d in diffs):
             o.skip(f"heatmap_diff_{g['tag']}_*: --diff {a.diff} names heatmaps these {g['tag']} ones do not hold")

@@ -195,9 +195,10 @@ for q in QUANTITIES:
             check(os.path.isfile(w("fig", "a", "b", f"{n}.{ext}")), f"plot: {n}.{ext} missing")
 npys = [w("hm", f"{STEM_SCENE}.{t}.bvh2.node_tests.npy") for t in ("median", "binned_sah")]
 # With the bvh4 one at 32x32 beside them: one scene at two widths, two groups named by
-# width and camera; --diff where both are, and the 32x32 group (no median) skipped.
+# width and camera; --diff where both are, and the 32x32 group (no median) skipped;
+# --diff-range 99: the colour range is the 99th percentile of |A - B|, not its maximum.
 run(["plot"] + npys + [w("hm4", f"{STEM_SCENE}.binned_sah.bvh4.node_tests.json"), "--out", w("figlog"), "--log",
-                       "--diff", "median,binned_sah"])
+                       "--diff", "median,binned_sah", "--diff-range", "99"])
 log_charts = {c["name"]: c for c in json.load(open(w("figlog", "charts.json")))["charts"]}
 c = log_charts.get(f"heatmaps_{STEM_SCENE}_64x64_framed_node_tests_log")
 check(c is not None and c["colour_scale"]["scale"] == "log", f"plot --log: no 64x64 log-scale node_tests chart")
@@ -205,6 +206,14 @@ check(f"heatmaps_{STEM_SCENE}_32x32_framed_node_tests_log" in log_charts, "plot 
 check(sorted(n for n in log_charts if n.startswith("heatmap_diff")) ==
       [f"heatmap_diff_{STEM_SCENE}_64x64_framed_node_tests_median_minus_binned_sah"],
       f"plot --diff over two widths: {sorted(log_charts)}")
+c = log_charts.get(f"heatmap_diff_{STEM_SCENE}_64x64_framed_node_tests_median_minus_binned_sah")
+if c:
+    d = np.abs(arrays[("hm", "median", "bvh2", "node_tests")].astype(np.int64)
+               - arrays[("hm", "binned_sah", "bvh2", "node_tests")].astype(np.int64))
+    cs, want = c["colour_scale"], max(1.0, float(np.percentile(d, 99)))
+    check(close(cs["vmax"], want) and close(cs["vmin"], -want) and cs["range_percentile"] == 99 and want < d.max(),
+          f"--diff-range 99: range {cs['vmin']}..{cs['vmax']}, not +-{want} (max |d| {d.max()})")
+refused(["plot", w("hm"), "--out", w("bad7"), "--diff-range", "99"], w("bad7"), "--diff-range")
 
 # An experiment's "heatmaps": the same trees give the same bytes, named by the pipeline;
 # on 2 threads, where eval traced the median tree on 1, so the bytes do not depend on

@@ -21,10 +21,12 @@ namespace {
 struct PlotOptions {
   bool log = false;
   std::string diff;
+  double diff_range = 0;  // 0: not given (the largest difference)
 };
 
 int plot(const std::vector<std::string>& inputs, const std::string& out_dir, const PlotOptions& o) {
   namespace fs = std::filesystem;
+  if (o.diff_range > 0 && o.diff.empty()) throw InputError("--diff-range: applies to --diff A,B, which is not given");
   for (const std::string& in : inputs)
     if (!fs::exists(in)) throw InputError(in + ": no such file");
   // The stages' properties, from the one registry, so the script tests no names.
@@ -43,6 +45,7 @@ int plot(const std::vector<std::string>& inputs, const std::string& out_dir, con
   args.insert(args.end(), {"--out", out_dir, "--machine", cpu_name(), "--registry", registry});
   if (o.log) args.push_back("--log");
   if (!o.diff.empty()) args.insert(args.end(), {"--diff", o.diff});
+  if (o.diff_range > 0) args.insert(args.end(), {"--diff-range", std::to_string(o.diff_range)});
   return run_plot_script(args);
 }
 
@@ -60,6 +63,10 @@ void add_plot(Commands& c) {
   a->add_option("--diff", o->diff,
                 "A,B: also draw heatmap A minus heatmap B (names as in the side-by-side figure: the tree file's stem "
                 "or the pipeline)");
+  a->add_option("--diff-range", o->diff_range,
+                "P: the --diff colour range is +- the P-th percentile of |A - B| (e.g. 99), not its maximum, so that "
+                "a few outlier pixels do not wash out the rest")
+      ->check(CLI::Range(1e-9, 100.0));
 }
 
 }  // namespace bvhlab::cli
