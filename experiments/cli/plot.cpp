@@ -56,8 +56,9 @@ void add_plot(Commands& c) {
   CLI::App* a = c.add_inputs_to_dir(
       "plot", "charts (PNG and SVG) of results.json files, build/eval --json results, an advise --json file or heatmaps",
       "FILE",
-      "DIR/results.json, results of build/eval --json, advise --json output, or heatmaps of eval --heatmap (a "
-      "directory, .npy or .json files); several are charted together",
+      "DIR/results.json, a run directory (its results and its heatmaps/), results of build/eval --json, advise "
+      "--json output, or heatmaps of eval --heatmap (a directory, .npy or .json files); several are charted together, "
+      "heatmaps one figure set per scene, resolution and camera",
       [o](const std::vector<std::string>& inputs, const std::string& out) { return plot(inputs, out, *o); });
   a->add_flag("--log", o->log, "heatmaps on a log colour scale (the difference image stays linear)");
   a->add_option("--diff", o->diff,
