@@ -21,10 +21,12 @@ namespace {
 struct PlotOptions {
   bool log = false;
   std::string diff;
+  double diff_range = 0;  // 0: not given (the largest difference)
 };
 
 int plot(const std::vector<std::string>& inputs, const std::string& out_dir, const PlotOptions& o) {
   namespace fs = std::filesystem;
+  if (o.diff_range > 0 && o.diff.empty()) throw InputError("--diff-range: applies to --diff A,B, which is not given");
   for (const std::string& in : inputs)
     if (!fs::exists(in)) throw InputError(in + ": no such file");
   // The stages' properties, from the one registry, so the script tests no names.
@@ -43,6 +45,7 @@ int plot(const std::vector<std::string>& inputs, const std::string& out_dir, con
   args.insert(args.end(), {"--out", out_dir, "--machine", cpu_name(), "--registry", registry});
   if (o.log) args.push_back("--log");
   if (!o.diff.empty()) args.insert(args.end(), {"--diff", o.diff});
+  if (o.diff_range > 0) args.insert(args.end(), {"--diff-range", std::to_string(o.diff_range)});
   return run_plot_script(args);
 }
 
@@ -53,13 +56,18 @@ void add_plot(Commands& c) {
   CLI::App* a = c.add_inputs_to_dir(
       "plot", "charts (PNG and SVG) of results.json files, build/eval --json results, an advise --json file or heatmaps",
       "FILE",
-      "DIR/results.json, results of build/eval --json, advise --json output, or heatmaps of eval --heatmap (a "
-      "directory, .npy or .json files); several are charted together",
+      "DIR/results.json, a run directory (its results and its heatmaps/), results of build/eval --json, advise "
+      "--json output, or heatmaps of eval --heatmap (a directory, .npy or .json files); several are charted together, "
+      "heatmaps one figure set per scene, resolution and camera",
       [o](const std::vector<std::string>& inputs, const std::string& out) { return plot(inputs, out, *o); });
   a->add_flag("--log", o->log, "heatmaps on a log colour scale (the difference image stays linear)");
   a->add_option("--diff", o->diff,
                 "A,B: also draw heatmap A minus heatmap B (names as in the side-by-side figure: the tree file's stem "
                 "or the pipeline)");
+  a->add_option("--diff-range", o->diff_range,
+                "P: the --diff colour range is +- the P-th percentile of |A - B| (e.g. 99), not its maximum, so that "
+                "a few outlier pixels do not wash out the rest")
+      ->check(CLI::Range(1e-9, 100.0));
 }
 
 }  // namespace bvhlab::cli
