@@ -185,7 +185,7 @@ TEST_CASE("watertight triangle test: basic hit, barycentrics, both faces, t rang
 }
 
 TEST_CASE("triangles at every scale hit with the right t (no absolute epsilon)", "[traversal]") {
-  // tinybvh's |det| < 1e-6 cutoff lost small ones (ANCHORS.md).
+  // tinybvh's |det| < 1e-6 cutoff lost small ones (measured when tinybvh was run on these meshes).
   // Beyond 1e12 float products overflow (U * Az ~ scale^3) and below 1e-13 they
   // underflow: the double fallback must give the right, finite t there too.
   for (float scale : {1e-30f, 1e-13f, 1e-6f, 1e-4f, 1e-2f, 1.f, 1e2f, 1e4f, 1e6f, 1e13f, 1e18f, 1e30f}) {

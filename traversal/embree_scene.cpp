@@ -101,7 +101,7 @@ EmbreeScene::EmbreeScene(const Scene& scene, EmbreeQuality quality) : quality_(q
     rtcAttachGeometryByID(scene_, geom, 0);
     rtcReleaseGeometry(geom);
   }
-  // build_ms is the commit alone (ANCHORS.md "rtcCommitScene"), not the buffer copy.
+  // build_ms is the commit alone (what Embree users time as the build), not the buffer copy.
   const auto t0 = std::chrono::steady_clock::now();
   rtcCommitScene(scene_);
   check_device(dev, "rtcCommitScene");

@@ -9,7 +9,7 @@
 //     Embree), every disagreement listed;
 //  3. the timing kernel alone: single-threaded on the calling thread, and parallel
 //     over rays on `threads` threads; one warm-up run, then the median of
-//     `timing_repeats` runs (min and max kept, as the machine is noisy: ANCHORS.md);
+//     `timing_repeats` runs (min and max kept, as the shared machines are noisy);
 //  4. optionally Embree's own BVH on the same rays: build time (median of
 //     `embree_build_runs` rtcCommitScene calls after the one that built the oracle,
 //     run inside the executor's arena, so on `threads` threads too: Debian's Embree

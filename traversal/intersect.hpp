@@ -9,7 +9,7 @@
 //   shared edge, so a ray through an edge or vertex can never fall between them. An
 //   edge function that rounds to exactly 0 is recomputed in double, where the products
 //   of two floats are exact and the sign is therefore right. No epsilon anywhere: an
-//   absolute |det| cutoff (tinybvh, ANCHORS.md) loses hits on small meshes.
+//   absolute |det| cutoff (as tinybvh's) loses hits on small meshes.
 //   The antisymmetry needs the compiler not to contract a*b - c*d into an fma, which
 //   GCC does wherever the target has FMA (-march=native, a kernel's target pragma),
 //   -std=c++20 or not; CMakeLists.txt passes -ffp-contract=off to every file. The edge-hitting

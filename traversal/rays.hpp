@@ -30,7 +30,7 @@
 //  - shadow: one ray per primary hit towards a point light at c + R*(0.5, 1.8, 1.0)
 //    (above, on the camera side, outside the bounding sphere so it never sits on
 //    geometry), unit direction, tmax = distance * (1 - kShadowRel). Any-hit.
-//  - diffuse: `diffuse_per_hit` (default 4, as ANCHORS.md) cosine-weighted directions
+//  - diffuse: `diffuse_per_hit` (default 4, as in the reference measurements of other BVH libraries) cosine-weighted directions
 //    about the facing normal per primary hit; tmax inf. Closest-hit.
 //  - ao: `ao_per_hit` (default 4) uniform-hemisphere directions about the facing normal,
 //    tmax = 0.1 * bounds diagonal. Any-hit.

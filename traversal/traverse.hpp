@@ -19,7 +19,7 @@
 //
 // The stack is a fixed-size array per ray, sized from the tree's depth (a path from
 // the root holds at most one deferred sibling per level), and every query starts with
-// an empty one (ANCHORS.md: madmann91/bvh's any-hit returned with a dirty stack).
+// an empty one (madmann91/bvh's any-hit was measured to return with a dirty stack).
 #pragma once
 
 #include <cstdint>
