@@ -255,8 +255,7 @@ void add_evaluation(Json& j, const Scene& scene, const Tree& tree, const EvalSpe
   if (!spec.heatmap.dir.empty())
     check_heatmap_source(spec.heatmap,
                          {scene.name, hash_hex(scene_hash(scene)), j.at("pipeline").get<std::string>(), spec.heatmap.tree,
-                          spec.layout, to_string(spec.camera), spec.width, spec.width},
-                         spec.heatmap.option);
+                          spec.layout, to_string(spec.camera), spec.width, spec.width});
   const LayoutTracer lt = make_layout(j, scene, tree, spec, threads, ct, ci);
   EvalOptions eo;
   eo.rays.width = eo.rays.height = spec.width;
@@ -489,13 +488,11 @@ EvalRun eval_tree(const Scene& scene, const Tree& tree, const std::string& pipel
 
 int cmd_eval(const EvalCliOptions& o) {
   std::vector<std::string> sets = split_list(o.rays);
-  // A heatmap is of the primary rays; asking for one asks for them (the result then
-  // reports them too, so the heatmap's sums can be checked against its means).
+  // The result then reports the primary rays too, so the heatmap's sums can be checked
+  // against its means.
   const bool heatmap = !o.heatmap_dir.empty();
-  if (heatmap && std::find(sets.begin(), sets.end(), "primary") == sets.end()) {
-    sets.insert(sets.begin(), "primary");
-    if (!o.quiet) std::cerr << "bvhlab: note: --heatmap adds the primary rays to --rays\n";
-  }
+  if (heatmap && add_primary_rays(sets) && !o.quiet)
+    std::cerr << "bvhlab: note: --heatmap adds the primary rays to --rays\n";
   const CameraKind camera = parse_camera(o.camera);  // before the scene: a typo costs nothing
   const Layout layout = Layout::parse(o.layout);
   if (layout.config.width != 2) pick_kernel(int(layout.config.width), o.kernel);
@@ -504,8 +501,7 @@ int cmd_eval(const EvalCliOptions& o) {
     hm = {o.heatmap_dir, std::filesystem::path(o.tree_in).stem().string(), o.tree_in, "--heatmap"};
     // Before the scene loads, by the scene's name as given (the hash is checked once it
     // is loaded, in add_evaluation).
-    check_heatmap_source(hm, {o.scene, "", "file:" + o.tree_in, o.tree_in, o.layout, to_string(camera), o.width, o.width},
-                         hm.option);
+    check_heatmap_source(hm, {o.scene, "", "file:" + o.tree_in, o.tree_in, o.layout, to_string(camera), o.width, o.width});
   }
   const Scene scene = load_scene(o.scene, o.quiet);
   const TreeFile f = read_tree(o.tree_in);

@@ -78,10 +78,16 @@ bool same_tree(const std::string& a, const std::string& b) {
 
 }  // namespace
 
-void check_heatmap_source(const HeatmapSpec& spec, const HeatmapSource& src, const std::string& option) {
+void check_heatmap_source(const HeatmapSpec& spec, const HeatmapSource& src) {
   namespace fs = std::filesystem;
   if (spec.dir.empty()) return;
+  const std::string& option = spec.option;
   const std::string stem = heatmap_stem(src.scene, spec.label, src.layout);
+  auto text = [](const Json& j) { return j.is_string() ? j.get<std::string>() : j.is_null() ? "" : j.dump(); };
+  // A member's text, "" where the member or its object is missing.
+  auto field = [&](const Json& obj, const char* key) {
+    return obj.is_object() && obj.contains(key) ? text(obj[key]) : std::string();
+  };
   for (const std::string& quantity : heatmap_quantities()) {
     const std::string path = (fs::path(spec.dir) / (stem + "." + quantity + ".json")).string();
     std::error_code ec;
@@ -97,30 +103,35 @@ void check_heatmap_source(const HeatmapSpec& spec, const HeatmapSource& src, con
       throw InputError(option + " " + spec.dir + ": " + path + " exists and is not a " + kHeatmapSchema +
                        " sidecar" + redo);
     std::string differs;
-    auto add = [&](const std::string& what, const std::string& was, const std::string& now) {
+    auto compare = [&](const std::string& what, const std::string& was, const std::string& now) {
+      if (was == now) return;
       differs += (differs.empty() ? "" : "; ") + what + " " + (was.empty() ? "(none)" : was) + " there, " +
                  (now.empty() ? "(none)" : now) + " now";
     };
-    auto text = [](const Json& j) { return j.is_string() ? j.get<std::string>() : j.is_null() ? "" : j.dump(); };
-    const Json& scene = old.contains("scene") && old["scene"].is_object() ? old["scene"] : Json::object();
-    const std::string old_tree = text(old.value("tree", Json(nullptr)));
-    if (text(scene.value("name", Json(nullptr))) != src.scene) add("scene", text(scene.value("name", Json(nullptr))), src.scene);
-    if (!src.scene_hash.empty() && text(scene.value("hash", Json(nullptr))) != src.scene_hash)
-      add("scene hash", text(scene.value("hash", Json(nullptr))), src.scene_hash);
+    const Json no_object = Json::object();
+    const Json& scene = old.contains("scene") ? old["scene"] : no_object;
+    const Json& camera = old.contains("camera") ? old["camera"] : no_object;
+    const std::string old_tree = field(old, "tree");
+    compare("scene", field(scene, "name"), src.scene);
+    if (!src.scene_hash.empty()) compare("scene hash", field(scene, "hash"), src.scene_hash);
     if (old_tree.empty() != src.tree.empty() || (!src.tree.empty() && !same_tree(old_tree, src.tree)))
-      add("tree file", old_tree, src.tree);
-    else if (src.tree.empty() && text(old.value("pipeline", Json(nullptr))) != src.pipeline)
-      add("pipeline", text(old.value("pipeline", Json(nullptr))), src.pipeline);
-    if (text(old.value("layout", Json(nullptr))) != src.layout) add("layout", text(old.value("layout", Json(nullptr))), src.layout);
-    const Json& cam = old.contains("camera") && old["camera"].is_object() ? old["camera"] : Json::object();
-    if (text(cam.value("name", Json(nullptr))) != src.camera) add("camera", text(cam.value("name", Json(nullptr))), src.camera);
-    const std::string was_res = text(old.value("width", Json(nullptr))) + "x" + text(old.value("height", Json(nullptr)));
-    const std::string now_res = std::to_string(src.width) + "x" + std::to_string(src.height);
-    if (was_res != now_res) add("resolution", was_res, now_res);
+      compare("tree file", old_tree, src.tree);
+    else if (src.tree.empty())
+      compare("pipeline", field(old, "pipeline"), src.pipeline);
+    compare("layout", field(old, "layout"), src.layout);
+    compare("camera", field(camera, "name"), src.camera);
+    compare("resolution", field(old, "width") + "x" + field(old, "height"),
+            std::to_string(src.width) + "x" + std::to_string(src.height));
     if (!differs.empty())
       throw InputError(option + " " + spec.dir + ": " + path + " holds the heatmap of another source (" + differs +
                        ")" + redo);
   }
+}
+
+bool add_primary_rays(std::vector<std::string>& rays) {
+  if (std::find(rays.begin(), rays.end(), "primary") != rays.end()) return false;
+  rays.insert(rays.begin(), "primary");
+  return true;
 }
 
 std::vector<std::string> write_heatmaps(const HeatmapSpec& spec, const Json& j, const std::string& layout,

@@ -55,9 +55,13 @@ struct HeatmapSource {
 // InputError, one line, when spec.dir already holds a sidecar of src's file name from
 // another source: overwriting it would silently replace another tree's (or camera's)
 // heatmaps. The same source again passes (its counts are deterministic: the files come
-// out the same). `option` names what to change in the message ("--heatmap", "--out").
+// out the same). spec.option names what to change in the message ("--heatmap", "--out").
 // Reads only the sidecars; writes nothing.
-void check_heatmap_source(const HeatmapSpec& spec, const HeatmapSource& src, const std::string& option);
+void check_heatmap_source(const HeatmapSpec& spec, const HeatmapSource& src);
+
+// A heatmap is of the primary rays, so asking for one asks for them: adds "primary" to
+// `rays` (first) where it is missing. Returns whether it did.
+bool add_primary_rays(std::vector<std::string>& rays);
 
 // Writes the heatmaps of `counters` (the primary rays, in ray order) for the result `j`
 // (its scene, pipeline, layout, rays.primary.kernel and .camera) into spec.dir, then

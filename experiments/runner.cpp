@@ -272,8 +272,7 @@ int cmd_run(const std::string& experiment_path, const RunnerOptions& o) {
   for (const RunConfig* c : mine)
     if (c->heatmaps)
       check_heatmap_source(heatmap_spec(o.out_dir, *c),
-                           {c->scene, "", c->pipeline, "", c->layout, to_string(CameraKind::Framed), c->width, c->width},
-                           "--out");
+                           {c->scene, "", c->pipeline, "", c->layout, to_string(CameraKind::Framed), c->width, c->width});
   std::error_code ec;
   fs::create_directories(fs::path(o.out_dir) / "runs", ec);
   if (ec) throw InputError(o.out_dir + ": cannot create output directory (" + ec.message() + ")");

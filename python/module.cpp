@@ -260,9 +260,7 @@ py::tuple evaluate_tree(ScenePtr scene, const PyTree& tree, const py::object& ra
   cli::check_output_dir(heatmap_dir, "heatmap_dir");
   EvalSpec spec;
   spec.rays = ray_list(rays);
-  // As `bvhlab eval --heatmap`: a heatmap is of the primary rays, so asking for one asks for them.
-  if (!heatmap_dir.empty() && std::find(spec.rays.begin(), spec.rays.end(), "primary") == spec.rays.end())
-    spec.rays.insert(spec.rays.begin(), "primary");
+  if (!heatmap_dir.empty()) add_primary_rays(spec.rays);  // as `bvhlab eval --heatmap`
   spec.width = width;
   spec.quiet = quiet;
   spec.epo = epo;

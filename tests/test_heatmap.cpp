@@ -51,7 +51,7 @@ TEST_CASE("heatmap files of another source are refused and the same source passe
   const std::string d = test::scratch_dir("heatmap_source");
   const HeatmapSpec spec{d, "median", "trees/median.bvh", "--heatmap"};
   const HeatmapSource src{"cgal:bunny00", "00ff", "file:trees/median.bvh", "trees/median.bvh", "bvh2", "framed", 64, 64};
-  check_heatmap_source(spec, src, "--heatmap");  // nothing there yet
+  check_heatmap_source(spec, src);  // nothing there yet
   // The fields write_heatmaps writes that say where a heatmap came from.
   const Json side = {{"schema", kHeatmapSchema},
                      {"scene", {{"name", "cgal:bunny00"}, {"hash", "00ff"}}},
@@ -63,16 +63,16 @@ TEST_CASE("heatmap files of another source are refused and the same source passe
                      {"width", 64},
                      {"height", 64}};
   write_json(d + "/" + heatmap_stem(src.scene, spec.label, src.layout) + ".tri_tests.json", side);
-  check_heatmap_source(spec, src, "--heatmap");
+  check_heatmap_source(spec, src);
   HeatmapSource unknown_hash = src;  // eval's check before the scene loads
   unknown_hash.scene_hash.clear();
-  check_heatmap_source(spec, unknown_hash, "--heatmap");
+  check_heatmap_source(spec, unknown_hash);
 
   auto refused = [&](const HeatmapSource& other, const std::string& what,
                      const std::string& file = "cgal_bunny00.median.bvh2.tri_tests.json") {
     INFO(what);
     try {
-      check_heatmap_source(spec, other, "--heatmap");
+      check_heatmap_source(spec, other);
       FAIL("not refused");
     } catch (const InputError& e) {
       const std::string m = e.what();
@@ -106,7 +106,7 @@ TEST_CASE("heatmap files of another source are refused and the same source passe
   std::filesystem::current_path(d);
   s = src;
   s.tree = "./trees/median.bvh";
-  CHECK_NOTHROW(check_heatmap_source(spec, s, "--heatmap"));
+  CHECK_NOTHROW(check_heatmap_source(spec, s));
   std::filesystem::current_path(cwd);
   // A file of that name that is no sidecar of ours is not overwritten either.
   write_json(d + "/cgal_bunny00.median.bvh2.node_tests.json", Json{{"schema", "other"}});
