@@ -82,8 +82,9 @@ if [ "$attach" = 0 ]; then
   job=$(sbatch --parsable --array="1-$shards" --job-name="$name" --requeue --open-mode=append \
                --output="$logdir/%A_%a.out" "${sbatch_extra[@]}" "$task") || fail "sbatch refused the job (above)"
   job="${job%%;*}"  # --parsable: JOBID[;CLUSTER]
-  echo "$job" > "$logdir/jobid"
+  # shards first, then jobid by rename: whoever sees jobid sees both, whole.
   echo "$shards" > "$logdir/shards"
+  echo "$job" > "$logdir/jobid.part" && mv "$logdir/jobid.part" "$logdir/jobid"
   echo "slurm_sweep.sh: submitted job array $job ($shards tasks); logs in $logdir" >&2
 else
   [ -f "$logdir/jobid" ] || fail "$logdir/jobid: no job to attach to (submit first)"

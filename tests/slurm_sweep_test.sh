@@ -137,7 +137,9 @@ if [ "\$SLURM_ARRAY_TASK_ID" = 1 ] && [ "\${SLURM_RESTART_COUNT:-0}" = 0 ]; then
   "$bvhlab" "\$@" & pid=\$!
   until compgen -G "$runs1/*.json" >/dev/null || ! kill -0 \$pid 2>/dev/null; do sleep 0.01; done
   kill -STOP \$pid
-  ls "$runs1" | grep -c '[.]json\$' > "$tmp/stopped"
+  # Written aside and renamed, so that the test never reads a file still empty.
+  ls "$runs1" | grep -c '[.]json\$' > "$tmp/stopped.part"
+  mv "$tmp/stopped.part" "$tmp/stopped"
   wait \$pid
   exit \$?
 fi
@@ -153,8 +155,10 @@ sweep_pid=$!
 
 for _ in $(seq 600); do [ -f "$tmp/stopped" ] && break; sleep 0.1; done
 [ -f "$tmp/stopped" ] || fail "task 1 never wrote a run file"
+for _ in $(seq 100); do [ -f "$tmp/sweep/slurm/jobid" ] && break; sleep 0.1; done
 job=$(cat "$tmp/sweep/slurm/jobid")
 stopped_files=$(cat "$tmp/stopped")
+[[ "$stopped_files" =~ ^[0-9]+$ ]] || fail "task 1 wrote '$stopped_files' as its count of run files"
 [ "$stopped_files" -lt 4 ] || fail "task 1 had finished its 4 configurations before it could be stopped"
 scontrol requeue "${job}_1"
 # A requeued job waits about two minutes before it may start again: not here.
