@@ -99,24 +99,27 @@ template <int W>
 WideTraverser<W>::WideTraverser(const WideTree<W>& tree, const Scene& scene, Kernel kernel) : kernel_(kernel) {
   BVHLAB_CHECK(cpu_has(kernel));
   fn_ = batch_fn<W>(kernel);
-  tris_.reserve(tree.refs.size());
-  for (uint32_t id : tree.refs) {
-    if (id == kEmptySlot) {  // padding after a leaf
-      tris_.push_back(Triangle{});
-      continue;
-    }
-    BVHLAB_CHECK_LT(id, scene.triangle_count());
-    tris_.push_back(scene.triangles[id]);
+  for (uint32_t id : tree.refs)
+    if (id != kEmptySlot) BVHLAB_CHECK_LT(id, scene.triangle_count());
+  // Padding after a leaf reads as an unused zero triangle.
+  auto triangle = [&](uint32_t id) { return id == kEmptySlot ? Triangle{} : scene.triangles[id]; };
+  // The SIMD kernels read a tree's packs and never its triangle array, so only the
+  // scalar kernel, or a tree without packs, gets one (36 B per slot more otherwise).
+  const bool packs = tree.pack == 4;
+  if (!packs || fn_ == batch_fn<W>(Kernel::Scalar)) {
+    tris_.reserve(tree.refs.size());
+    for (uint32_t id : tree.refs) tris_.push_back(triangle(id));
   }
-  if (tree.pack == 4) {
+  if (packs) {
     BVHLAB_CHECK_EQ(tree.refs.size() % 4, size_t(0));
     packs_.resize(tree.refs.size() / 4);
     for (size_t q = 0; q < packs_.size(); ++q)
       for (int lane = 0; lane < 4; ++lane) {
-        const Triangle& t = tris_[4 * q + size_t(lane)];
+        const uint32_t id = tree.refs[4 * q + size_t(lane)];
+        const Triangle t = triangle(id);
         const float* f = &t.v0.x;
         for (int k = 0; k < 9; ++k) packs_[q].v[k][lane] = f[k];
-        packs_[q].id[lane] = tree.refs[4 * q + size_t(lane)];
+        packs_[q].id[lane] = id;
       }
   }
   // Depth (the stack holds at most W-1 deferred children per level) and the structural
@@ -140,7 +143,7 @@ WideTraverser<W>::WideTraverser(const WideTree<W>& tree, const Scene& scene, Ker
   }
   view_.nodes = tree.nodes.data();
   view_.node_count = tree.nodes.size();
-  view_.tris = tris_.data();
+  view_.tris = tris_.empty() ? nullptr : tris_.data();
   view_.packs = packs_.empty() ? nullptr : packs_.data();
   view_.ids = tree.refs.data();
   view_.stack_size = (W - 1) * (max_depth + 1) + 1;

@@ -43,7 +43,8 @@ template <int W>
 struct WideView {
   const WideNode<W>* nodes = nullptr;
   size_t node_count = 0;
-  const Triangle* tris = nullptr;          // per triangle slot (padding: an unused zero triangle)
+  const Triangle* tris = nullptr;          // per triangle slot (padding: an unused zero triangle); null
+                                           // where packs are set and the kernel reads them
   const TrianglePack4* packs = nullptr;    // per four slots, where the tree's pack is 4
   const uint32_t* ids = nullptr;
   uint32_t stack_size = 1;

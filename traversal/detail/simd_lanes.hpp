@@ -1,18 +1,29 @@
 // The SIMD lane policy of wide_lanes.hpp for 128-bit (SSE) and 256-bit (AVX2, AVX-512)
-// registers: V picks the instructions, Mask::le how a comparison becomes a bit mask
-// (movemask, or AVX-512's mask registers). Leaves are tested four triangles at a time
+// registers: the register width picks the instructions, Mask::le how a comparison
+// becomes a bit mask (movemask, or AVX-512's mask registers). Leaves are tested four triangles at a time
 // (tri4_sse.hpp). Included after the kernel's target pragma; a kernel instantiates only
 // its own register width, so the SSE file emits no AVX instruction. No include guard.
 #include <immintrin.h>
 
-#include <type_traits>
-
 namespace {
 
-template <class Reg, class Mask>
+// The register of a width, by specialisation: a vector type given as a template
+// argument loses its attributes (GCC's -Wignored-attributes), a member typedef keeps them.
+template <int kBits>
+struct Register;
+template <>
+struct Register<128> {
+  using type = __m128;
+};
+template <>
+struct Register<256> {
+  using type = __m256;
+};
+
+template <int kBits, class Mask>
 struct SimdLanes {
-  using V = Reg;
-  static constexpr bool kWide = std::is_same_v<Reg, __m256>;
+  using V = typename Register<kBits>::type;
+  static constexpr bool kWide = kBits == 256;
   static constexpr int N = kWide ? 8 : 4;
   static V set1(float x) {
     if constexpr (kWide) return _mm256_set1_ps(x); else return _mm_set1_ps(x);

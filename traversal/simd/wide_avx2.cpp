@@ -23,7 +23,7 @@ struct Avx2Mask {
 }  // namespace
 
 void trace_avx2_8(const WideView<8>& v, const Ray* rays, size_t n, Query q, Hit* hits, RayCounters* c) {
-  wide_trace_batch<8, LaneBox<SimdLanes<__m256, Avx2Mask>, 8>>(v, rays, n, q, hits, c);
+  wide_trace_batch<8, LaneBox<SimdLanes<256, Avx2Mask>, 8>>(v, rays, n, q, hits, c);
 }
 
 }  // namespace bvhlab::simd

@@ -26,7 +26,7 @@ struct Avx512Mask {
 }  // namespace
 
 void trace_avx512_8(const WideView<8>& v, const Ray* rays, size_t n, Query q, Hit* hits, RayCounters* c) {
-  wide_trace_batch<8, LaneBox<SimdLanes<__m256, Avx512Mask>, 8>>(v, rays, n, q, hits, c);
+  wide_trace_batch<8, LaneBox<SimdLanes<256, Avx512Mask>, 8>>(v, rays, n, q, hits, c);
 }
 
 }  // namespace bvhlab::simd

@@ -20,7 +20,7 @@ struct SseMask {
   static uint32_t le(__m128 a, __m128 b) { return uint32_t(_mm_movemask_ps(_mm_cmple_ps(a, b))); }
 };
 template <int W>
-using SseBox = LaneBox<SimdLanes<__m128, SseMask>, W>;
+using SseBox = LaneBox<SimdLanes<128, SseMask>, W>;
 
 }  // namespace
 
