@@ -117,31 +117,42 @@ struct UserData {
   std::atomic<bool> unsized{false};  // a node's children were not built before it
 };
 
-void* create_node(RTCThreadLocalAllocator alloc, unsigned int child_count, void* user) {
-  auto* n = static_cast<EInner*>(rtcThreadLocalAlloc(alloc, sizeof(EInner), 16));
+// Both kinds of inner node (EInner, EWide below) come from Embree's thread-local arena
+// with their children unset; a child count outside 1..kMax marks the build bad rather
+// than write past the node.
+template <class Inner, unsigned kMax>
+void* create_inner(RTCThreadLocalAllocator alloc, unsigned int child_count, void* user) {
+  auto* n = static_cast<Inner*>(rtcThreadLocalAlloc(alloc, sizeof(Inner), 16));
   n->is_leaf = 0;
-  n->nodes = n->refs = 0;  // not known until set_node_children
+  n->nodes = n->refs = 0;  // binary: set in set_node_children; wide: not used
   n->child_count = 0;
-  n->child[0] = n->child[1] = nullptr;
-  if (child_count < 1 || child_count > 2) static_cast<UserData*>(user)->bad_node = true;
+  for (auto& c : n->child) c = nullptr;
+  if (child_count < 1 || child_count > kMax) static_cast<UserData*>(user)->bad_node = true;
+  return n;
+}
+
+// Stores the children of either kind of node; null when the count is out of range.
+template <class Inner, unsigned kMax>
+Inner* set_children(void* node, void** children, unsigned int child_count, void* user) {
+  if (child_count < 1 || child_count > kMax) {
+    static_cast<UserData*>(user)->bad_node = true;
+    return nullptr;
+  }
+  auto* n = static_cast<Inner*>(node);
+  n->child_count = child_count;
+  for (unsigned i = 0; i < child_count; ++i) n->child[i] = static_cast<ENode*>(children[i]);
   return n;
 }
 
 void set_node_children(void* node, void** children, unsigned int child_count, void* user) {
-  auto* n = static_cast<EInner*>(node);
-  if (child_count < 1 || child_count > 2) {
-    static_cast<UserData*>(user)->bad_node = true;
-    return;
-  }
-  n->child_count = child_count;
+  EInner* n = set_children<EInner, 2>(node, children, child_count, user);
+  if (!n) return;
   uint32_t nodes = 1, refs = 0;
   bool sized = true;
   for (unsigned i = 0; i < child_count; ++i) {
-    auto* c = static_cast<ENode*>(children[i]);
-    n->child[i] = c;
-    nodes += c->nodes;
-    refs += c->refs;
-    sized &= c->nodes != 0;
+    nodes += n->child[i]->nodes;
+    refs += n->child[i]->refs;
+    sized &= n->child[i]->nodes != 0;
   }
   // Embree 3 calls this once the children are built (bottom-up), so their sizes are
   // known and the conversion needs no pass of its own to find them. Two additions per
@@ -167,23 +178,8 @@ struct EWide : ENode {
   RTCBounds box[8];
 };
 
-void* create_wide_node(RTCThreadLocalAllocator alloc, unsigned int child_count, void* user) {
-  auto* n = static_cast<EWide*>(rtcThreadLocalAlloc(alloc, sizeof(EWide), 16));
-  n->is_leaf = 0;
-  n->nodes = n->refs = 0;
-  n->child_count = 0;
-  if (child_count < 1 || child_count > 8) static_cast<UserData*>(user)->bad_node = true;
-  return n;
-}
-
 void set_wide_children(void* node, void** children, unsigned int child_count, void* user) {
-  auto* n = static_cast<EWide*>(node);
-  if (child_count < 1 || child_count > 8) {
-    static_cast<UserData*>(user)->bad_node = true;
-    return;
-  }
-  n->child_count = child_count;
-  for (unsigned i = 0; i < child_count; ++i) n->child[i] = static_cast<ENode*>(children[i]);
+  set_children<EWide, 8>(node, children, child_count, user);
 }
 
 void set_wide_bounds(void* node, const RTCBounds** bounds, unsigned int child_count, void*) {
@@ -534,7 +530,7 @@ void run_embree(const BuildInput& in, const EmbreeConfig& cfg, unsigned branchin
   args.primitiveCount = n;
   args.primitiveArrayCapacity = spatial ? size_t(2) * n : n;
   const bool wide = branching > 2;
-  args.createNode = wide ? create_wide_node : create_node;
+  args.createNode = wide ? create_inner<EWide, 8> : create_inner<EInner, 2>;
   args.setNodeChildren = wide ? set_wide_children : set_node_children;
   args.setNodeBounds = wide ? set_wide_bounds : set_node_bounds;
   args.createLeaf = create_leaf;
