@@ -24,9 +24,21 @@ find_package(TBB REQUIRED)                  # parallel builders, EPO, ray batche
 find_package(nlohmann_json 3 REQUIRED)      # result JSON, experiment files
 find_package(CLI11 CONFIG REQUIRED)         # command-line parsing
 
-# Written into every result JSON (tool.compiler, tool.flags).
+# Code generation of every bvhlab target (bvhlab_options below), declared once here so
+# that the results record them too.
+# -ffp-contract=off: never fuse a multiply and an add. The watertight triangle test
+# relies on a*b - c*d rounding the same for two triangles sharing an edge, and every
+# SIMD kernel on giving the scalar kernel's bits; GCC fuses intrinsics and plain code
+# alike wherever the target has FMA (the AVX-512 kernel's target pragma, -march=native).
+# -fno-semantic-interposition: -fPIC alone lets a global function be interposed at load
+# time, which stops GCC from inlining it into its callers; nobody interposes bvhlab's.
+set(BVHLAB_CODEGEN_FLAGS -ffp-contract=off -fno-semantic-interposition)
+
+# Written into every result JSON (tool.compiler, tool.flags): the flags the code was
+# compiled with, including the per-target ones (-fPIC from POSITION_INDEPENDENT_CODE).
 string(TOUPPER "${CMAKE_BUILD_TYPE}" _bt)
-set(BVHLAB_FLAGS "${CMAKE_CXX_FLAGS} ${CMAKE_CXX_FLAGS_${_bt}}")
+list(JOIN BVHLAB_CODEGEN_FLAGS " " _codegen)
+set(BVHLAB_FLAGS "${CMAKE_CXX_FLAGS} ${CMAKE_CXX_FLAGS_${_bt}} -fPIC ${_codegen}")
 string(STRIP "${BVHLAB_FLAGS}" BVHLAB_FLAGS)
 find_package(Git QUIET)
 # The commit is read at build time, not at configure time (an incremental build after a
@@ -41,14 +53,7 @@ configure_file(core/build_info.hpp.in ${CMAKE_BINARY_DIR}/generated/core/build_i
 # Common settings of every bvhlab target.
 add_library(bvhlab_options INTERFACE)
 target_include_directories(bvhlab_options INTERFACE ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/generated)
-# -ffp-contract=off: never fuse a multiply and an add. The watertight triangle test
-# relies on a*b - c*d rounding the same for two triangles sharing an edge, and every
-# SIMD kernel on giving the scalar kernel's bits; GCC fuses intrinsics and plain code
-# alike wherever the target has FMA (the AVX-512 kernel's target pragma, -march=native).
-target_compile_options(bvhlab_options INTERFACE -Wall -Wextra -ffp-contract=off)
-# -fPIC alone lets a global function be interposed at load time, which stops GCC from
-# inlining it into its callers; nobody interposes bvhlab's functions.
-target_compile_options(bvhlab_options INTERFACE -fno-semantic-interposition)
+target_compile_options(bvhlab_options INTERFACE -Wall -Wextra ${BVHLAB_CODEGEN_FLAGS})
 target_compile_definitions(bvhlab_options INTERFACE BVHLAB_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 # Set by the asan preset: tests trim their sizes under the sanitizers' slowdown.
 if(BVHLAB_SANITIZED)
