@@ -399,6 +399,7 @@ Measured measure(const MeasureSpec& spec, const Scene& scene, const Scene* refit
     }
   }
   m.violations = check_tree(m.tree, final_scene, pipeline.common().max_leaf_size);
+  m.common = pipeline.common();
 
   Json& j = m.result;
   j["schema"] = kResultSchema;
@@ -458,6 +459,16 @@ int cmd_build(const BuildOptions& o) {
 }  // namespace bvhlab
 
 namespace bvhlab {
+
+void EvalRun::throw_if_invalid(const std::string& what) const {
+  if (!violations.empty())
+    throw RunFailed(what + ": the tree violates " + std::to_string(violations.size()) +
+                    " invariant(s); not tracing rays through it");
+}
+
+void EvalRun::throw_if_hits_disagree(const std::string& scene) const {
+  if (result.value("valid_hits", true) == false) throw RunFailed(scene + ": traversal disagrees with the reference");
+}
 
 EvalRun eval_tree(const Scene& scene, const Tree& tree, const std::string& pipeline, const Json& tree_name,
                   const EvalSpec& spec, unsigned threads, float ct, float ci, EvalResult* kept) {
@@ -522,8 +533,7 @@ int cmd_eval(const EvalCliOptions& o) {
   if (!run.violations.empty()) {
     if (!o.json_out.empty()) write_json(o.json_out, j);
     for (const auto& v : run.violations) std::cerr << "  " << v << "\n";
-    throw RunFailed(o.tree_in + ": the tree violates " + std::to_string(run.violations.size()) +
-                    " invariant(s); not tracing rays through it");
+    run.throw_if_invalid(o.tree_in);
   }
   if (!o.json_out.empty()) write_json(o.json_out, j);
   if (!o.quiet && o.json_out != "-") {
@@ -558,7 +568,7 @@ int cmd_eval(const EvalCliOptions& o) {
                 << ".{node_tests,tri_tests,total_tests}.{npy,json,png}\n";
     }
   }
-  if (j.value("valid_hits", true) == false) throw RunFailed(scene.name + ": traversal disagrees with the reference");
+  run.throw_if_hits_disagree(scene.name);
   return 0;
 }
 

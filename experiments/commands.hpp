@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "builders/builder.hpp"
 #include "core/scene.hpp"
 #include "core/tree.hpp"
 #include "experiments/heatmap.hpp"
@@ -52,6 +53,7 @@ struct Measured {
   Tree tree;
   std::string tree_bytes;
   std::vector<std::string> violations;
+  CommonConfig common;  // the pipeline's max_leaf_size, ct and ci, as parsed
 };
 
 // Builds `spec.pipeline` on `scene` (`runs` timed builds after a warm-up, trees
@@ -77,6 +79,10 @@ void add_evaluation(Json& j, const Scene& scene, const Tree& tree, const EvalSpe
 struct EvalRun {
   Json result;
   std::vector<std::string> violations;
+  // An evaluation's two failures (exit 1, RuntimeError in Python), one line each, for
+  // every caller alike. `what` names the tree (its file, or what was built).
+  void throw_if_invalid(const std::string& what) const;
+  void throw_if_hits_disagree(const std::string& scene) const;
 };
 EvalRun eval_tree(const Scene& scene, const Tree& tree, const std::string& pipeline, const Json& tree_name,
                   const EvalSpec& spec, unsigned threads, float ct, float ci, EvalResult* kept = nullptr);

@@ -163,11 +163,14 @@ ScenePtr scene_from_arrays(const py::object& vertices_in, const py::object& tria
   expect_rows_by_3(triangles, "triangles", "M");
   vertices = native_order(vertices);
   triangles = native_order(triangles);
+  // Integer coordinates (a Python list of ints arrives as int64) are numbers like any
+  // other: read through float64 rather than refused.
+  if (const char k = vertices.dtype().kind(); k == 'i' || k == 'u') vertices = vertices.attr("astype")("float64");
   std::vector<Vec3> verts;
   const py::dtype vd = vertices.dtype(), td = triangles.dtype();
   if (vd.equal(py::dtype::of<float>())) read_vertices<float>(vertices, verts);
   else if (vd.equal(py::dtype::of<double>())) read_vertices<double>(vertices, verts);
-  else throw InputError("vertices: dtype " + py::str(py::object(vd)).cast<std::string>() + ", expected float32 or float64");
+  else throw InputError("vertices: dtype " + py::str(py::object(vd)).cast<std::string>() + ", expected float32, float64 or an integer type");
   if (triangles.shape(0) >= py::ssize_t(std::numeric_limits<uint32_t>::max()))
     throw InputError("triangles: " + std::to_string(triangles.shape(0)) + " rows; a scene holds fewer than 2^32");
   auto s = std::make_shared<Scene>();
@@ -201,7 +204,6 @@ PyTree build(ScenePtr scene, const std::string& pipeline_text, const py::object&
              const std::optional<std::string>& layout, ScenePtr refit_to) {
   need(scene, "scene");
   const unsigned threads = checked(threads_in, "threads", kThreadsRange);
-  const Pipeline pipeline = Pipeline::parse(pipeline_text);
   MeasureSpec spec;
   spec.pipeline = pipeline_text;
   spec.threads = threads;
@@ -215,9 +217,9 @@ PyTree build(ScenePtr scene, const std::string& pipeline_text, const py::object&
   PyTree t = make_tree(std::move(m.tree), refit_to ? refit_to : scene);
   t.pipeline = pipeline_text;
   t.tree_name = nullptr;
-  t.max_leaf_size = pipeline.common().max_leaf_size;
-  t.ct = pipeline.common().ct;
-  t.ci = pipeline.common().ci;
+  t.max_leaf_size = m.common.max_leaf_size;
+  t.ct = m.common.ct;
+  t.ci = m.common.ci;
   t.layout = spec.eval.layout;
   t.result = std::move(m.result);
   return t;
@@ -277,8 +279,8 @@ py::tuple evaluate_tree(ScenePtr scene, const PyTree& tree, const py::object& ra
   // built tree by its pipeline.
   if (!heatmap_dir.empty())
     spec.heatmap = tree.tree_name.is_string()
-                       ? HeatmapSpec{heatmap_dir, std::filesystem::path(what).stem().string(), what}
-                       : HeatmapSpec{heatmap_dir, tree.pipeline, ""};
+                       ? HeatmapSpec{heatmap_dir, std::filesystem::path(what).stem().string(), what, "heatmap_dir"}
+                       : HeatmapSpec{heatmap_dir, tree.pipeline, "", "heatmap_dir"};
   expect_tree_matches(tree.file, *scene, what);
   EvalResult kept;
   EvalRun run;
@@ -287,11 +289,8 @@ py::tuple evaluate_tree(ScenePtr scene, const PyTree& tree, const py::object& ra
     run = eval_tree(*scene, tree.file.tree, tree.pipeline, tree.tree_name, spec, threads, ct.value_or(tree.ct),
                     ci.value_or(tree.ci), &kept);
   }
-  if (!run.violations.empty())
-    throw RunFailed(what + ": the tree violates " + std::to_string(run.violations.size()) +
-                    " invariant(s); not tracing rays through it");
-  if (run.result.value("valid_hits", true) == false)
-    throw RunFailed(scene->name + ": traversal disagrees with the reference");
+  run.throw_if_invalid(what);
+  run.throw_if_hits_disagree(scene->name);
   py::dict counts;
   for (RaySetEval& s : kept.rays) {
     auto* owner = new CountsOwner{std::move(s.counters)};

@@ -243,7 +243,7 @@ def test_bad_arrays_raise_value_error():
     cases = [
         ((v[:, :2], t), "vertices: expected an N x 3 array"),
         ((v, t[:, :2]), "triangles: expected an M x 3 array"),
-        ((v.astype(np.int64), t), "vertices: dtype int64, expected float32 or float64"),
+        ((v.astype(np.complex128), t), "vertices: dtype complex128, expected float32, float64 or an integer type"),
         ((v, t.astype(np.float64)), "triangles: dtype float64, expected int32, int64, uint32 or uint64"),
         ((v, np.where(t == 3, len(v), t)), r"triangles\[\d+, \d\] = 25: not a vertex index \(0..25-1\)"),
         ((v, np.where(t == 3, -1, t)), r"= -1: not a vertex index"),
@@ -358,13 +358,21 @@ def test_paths_may_be_pathlib_paths(tmp_path):
         bvhlab.evaluate(scene, back, rays=["primary"], width=4, embree_native=False, exact_rays=0, debug_out=tmp_path)
 
 
-def test_index_arrays_of_any_integer_type_and_either_byte_order():
+def test_arrays_of_any_integer_type_and_either_byte_order():
     v, t = grid_mesh(6)
     want = bvhlab.scene_from_arrays(v, t)
     for vv, tt in [(v, t.astype(np.uint32)), (v, t.astype(np.uint64)), (v.astype(">f8"), t.astype(">i4")),
                    (v.astype(">f4"), t.astype(">u8"))]:
         s = bvhlab.scene_from_arrays(vv, tt)
         assert s.hash == want.hash, (vv.dtype, tt.dtype)
+        np.testing.assert_array_equal(s.triangles, want.triangles)
+    # Integer coordinates, as a Python list of ints arrives, are the numbers they hold.
+    flat = np.array([[0, 0, 0], [4, 0, 0], [0, 3, 0], [0, 0, 2]])
+    faces = [[0, 1, 2], [0, 2, 3]]
+    want = bvhlab.scene_from_arrays(flat.astype(np.float32), faces)
+    for vv in [flat, flat.tolist(), flat.astype(np.uint16), flat.astype(">i2")]:
+        s = bvhlab.scene_from_arrays(vv, faces)
+        assert s.hash == want.hash
         np.testing.assert_array_equal(s.triangles, want.triangles)
     # An index past 2^63 is reported as itself, not as a negative number.
     big = t.astype(np.uint64)
@@ -373,7 +381,7 @@ def test_index_arrays_of_any_integer_type_and_either_byte_order():
         bvhlab.scene_from_arrays(v, big)
 
 
-def test_a_scene_without_included_triangles_has_no_rays():
+def test_a_scene_without_included_triangles_has_no_rays(tmp_path):
     v, t = grid_mesh(2)
     v[:] = np.nan
     scene = bvhlab.scene_from_arrays(v, t)
@@ -384,6 +392,10 @@ def test_a_scene_without_included_triangles_has_no_rays():
         assert ev["rays"][s]["count"] == 0
         for c in ["node_tests", "tri_tests", "node_visits", "total_tests"]:
             assert ev.counts[s][c].shape == (0,)
+    # No rays, no picture: the message names the argument the user gave.
+    with pytest.raises(ValueError, match="^heatmap_dir: arrays has no included triangles, so no primary rays and no heatmap$"):
+        bvhlab.evaluate(scene, tree, rays=["primary"], width=4, embree_native=False, exact_rays=0,
+                        heatmap_dir=tmp_path / "heatmaps")
 
 
 def file_safe(text):

@@ -23,8 +23,8 @@ def scene(name, quiet=True):
 
 
 def scene_from_arrays(vertices, triangles, name="arrays"):
-    """A scene from an N x 3 vertex array (float32 or float64, either byte order; stored as
-    float32, as every scene is) and an M x 3 array of vertex indices (int32, int64, uint32
+    """A scene from an N x 3 vertex array (float32, float64 or integers, either byte order;
+    stored as float32, as every scene is) and an M x 3 array of vertex indices (int32, int64, uint32
     or uint64). Triangles with a non-finite vertex are kept and marked excluded, as the
     file loaders do."""
     return _bvhlab.scene_from_arrays(vertices, triangles, name)
