@@ -251,6 +251,15 @@ exp["rays"] = ["diffuse"]
 json.dump(exp, open(w("heat_no_primary.json"), "w"))
 refused(["run", w("heat_no_primary.json"), "--out", w("exp2")], w("exp2"), "heatmaps", "primary")
 
+# Two scenes whose names one heatmap file name would hold (a.b/ and a_b/ both become a_b_):
+# refused before any build, naming both, instead of failing the second once measured.
+for d in ("a.b", "a_b"):
+    os.makedirs(w(d), exist_ok=True)
+    run(["export", "proc:grid:n=4", "--out", w(d, "m.off")])
+json.dump(dict(exp, scenes=[w("a.b", "m.off"), w("a_b", "m.off")], rays=["primary"]), open(w("heat_clash.json"), "w"))
+refused(["run", w("heat_clash.json"), "--out", w("exp3")], w("exp3"), "heat_clash.json", w("a.b", "m.off"),
+        w("a_b", "m.off"), "would both write heatmaps/")
+
 # Bad input: exit 2, one line, nothing written.
 run(["build", "proc:grid:n=20", "--builder", "median", "--tree", w("grid.bvh"), "--quiet"])
 # Only its .npy and .json are needed: /bin/true stands in for the interpreter that would
