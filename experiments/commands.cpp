@@ -372,8 +372,12 @@ struct BuildTimes {
 Measured measure(const MeasureSpec& spec, const Scene& scene, const Scene* refit_to) {
   const Pipeline pipeline = Pipeline::parse(spec.pipeline);
   const bool refit = pipeline.needs_target_scene();
-  if (refit && !refit_to) throw InputError("--builder " + spec.pipeline + ": the refit pass needs --refit-to SCENE2");
-  if (!refit && refit_to) throw InputError("--refit-to given but the pipeline has no refit pass");
+  if (refit && !refit_to)
+    throw InputError(spec.pipeline_option + " " + spec.pipeline + ": the refit pass needs " + spec.refit_option +
+                     " (the scene to refit the tree to)");
+  if (!refit && refit_to)
+    throw InputError(spec.refit_option + " " + refit_to->name + " given, but the pipeline " + spec.pipeline +
+                     " has no refit pass");
   const Scene& final_scene = refit ? *refit_to : scene;
 
   Executor exec(spec.threads);

@@ -46,6 +46,10 @@ struct MeasureSpec {
   // Native builds measured already for this scene, thread count and runs (the runner
   // measures them once per scene); null: measure() times them when asked.
   const Json* native_builds = nullptr;
+  // What the caller's user calls the pipeline and the refit target, for messages: the
+  // CLI's options, or the Python module's arguments.
+  std::string pipeline_option = "--builder";
+  std::string refit_option = "--refit-to";
 };
 
 struct Measured {

@@ -206,6 +206,8 @@ PyTree build(ScenePtr scene, const std::string& pipeline_text, const py::object&
   const unsigned threads = checked(threads_in, "threads", kThreadsRange);
   MeasureSpec spec;
   spec.pipeline = pipeline_text;
+  spec.pipeline_option = "pipeline";
+  spec.refit_option = "refit_to";
   spec.threads = threads;
   spec.eval.layout = layout.value_or("bvh2");
   Layout::parse(spec.eval.layout);

@@ -475,3 +475,22 @@ def test_quiet_keeps_the_disagreement_warning_off_stderr(capfd):
     assert err == f"bvhlab: warning: {n} ray(s) disagree with the reference on cgal:bunny00 " \
                   "(list them with --debug-out FILE)\n"
     assert runs[True] == (n, "")
+
+
+def test_refit_builds_the_clis_tree_and_names_pythons_arguments(tmp_path):
+    """A refit pipeline with refit_to gives the CLI's tree bytes; without it, or refit_to
+    without a refit pass, the message is the CLI's with the Python argument names."""
+    a, b = "proc:random:n=3000,seed=1", "proc:random:n=3000,seed=1@scale=2"
+    out = tmp_path / "cli.bvh"
+    cli("build", a, "--builder", "binned_sah+refit", "--refit-to", b, "--threads", "2", "--tree", str(out), "--quiet")
+    tree = bvhlab.build(bvhlab.scene(a), "binned_sah+refit", threads=2, refit_to=bvhlab.scene(b))
+    assert tree.check() == [] and tree.result["refit"]["built_on"] == a and tree.result["scene"]["name"] == b
+    tree.write(tmp_path / "py.bvh")
+    assert (tmp_path / "py.bvh").read_bytes() == out.read_bytes()
+    cases = [(("binned_sah+refit",), {}, ["--builder", "binned_sah+refit"]),
+             (("binned_sah",), {"refit_to": bvhlab.scene(b)}, ["--builder", "binned_sah", "--refit-to", b])]
+    for args, kwargs, cli_args in cases:
+        line = cli_error("build", a, *cli_args, "--quiet")
+        with pytest.raises(ValueError) as e:
+            bvhlab.build(bvhlab.scene(a), *args, **kwargs)
+        assert str(e.value) == line.replace("--builder", "pipeline").replace("--refit-to", "refit_to"), (line, e.value)
