@@ -222,13 +222,12 @@ LayoutTracer make_layout(Json& j, const Scene& scene, const Tree& tree, const Ev
   const Kernel k = pick_kernel(int(l.config.width), spec.kernel);
   Executor exec(threads);
   const auto t0 = std::chrono::steady_clock::now();
-  AnyWideTree wide = l.config.collapse == Collapse::Embree ? embree_wide(scene, l.config, exec)
-                                                           : collapse_any(tree, l.config, exec);
+  AnyWideTree wide = wide_layout_tree(scene, tree, l, exec);
   const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  j["layout"] = wide_layout_json(l, wide, ct, ci, ms);
   std::visit(
       [&](auto& w) {
         constexpr int W = std::decay_t<decltype(w)>::kWidth;
-        j["layout"] = layout_json(l, wide_stats(w, ct, ci), ms);
         auto& kept = out.tree.template emplace<WideTree<W>>(std::move(w));
         out.tracer = std::make_unique<WideTraverser<W>>(kept, scene, k);
       },
@@ -237,6 +236,16 @@ LayoutTracer make_layout(Json& j, const Scene& scene, const Tree& tree, const Ev
 }
 
 }  // namespace
+
+AnyWideTree wide_layout_tree(const Scene& scene, const Tree& tree, const Layout& l, Executor& exec) {
+  if (l.config.width != 4 && l.config.width != 8)
+    throw InputError("layout " + l.name + ": the binary tree itself, not a wide layout (bvh4, bvh8, embree4, embree8)");
+  return l.config.collapse == Collapse::Embree ? embree_wide(scene, l.config, exec) : collapse_any(tree, l.config, exec);
+}
+
+Json wide_layout_json(const Layout& l, const AnyWideTree& wide, float ct, float ci, double collapse_ms) {
+  return std::visit([&](const auto& w) { return layout_json(l, wide_stats(w, ct, ci), collapse_ms); }, wide);
+}
 
 void add_evaluation(Json& j, const Scene& scene, const Tree& tree, const EvalSpec& spec, unsigned threads, float ct,
                     float ci, EvalResult* kept) {

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "builders/builder.hpp"
+#include "builders/collapse_wide.hpp"
 #include "core/scene.hpp"
 #include "core/tree.hpp"
 #include "experiments/heatmap.hpp"
@@ -72,6 +73,13 @@ Json embree_native_builds(const Scene& scene, unsigned threads, unsigned runs);
 
 // Adds sah/tree/epo/rays/embree_native for an existing tree to `j`.
 void add_tree_metrics(Json& j, const Scene& scene, const Tree& tree, float ct, float ci);
+// The wide tree of a wide layout (width 4 or 8; InputError for bvh2): Embree's own wide
+// tree of `scene` for embree4/embree8, else the collapse of `tree`. Deterministic, so
+// it is the tree an evaluation of that layout traverses.
+AnyWideTree wide_layout_tree(const Scene& scene, const Tree& tree, const Layout& layout, Executor& exec);
+// The result's `layout` block for a wide tree made in `collapse_ms`.
+Json wide_layout_json(const Layout& layout, const AnyWideTree& wide, float ct, float ci, double collapse_ms);
+
 // `kept`, where given, receives the evaluation with every ray's counters (keep_counts).
 void add_evaluation(Json& j, const Scene& scene, const Tree& tree, const EvalSpec& spec, unsigned threads, float ct,
                     float ci, EvalResult* kept = nullptr);

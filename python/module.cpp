@@ -6,12 +6,14 @@
 #include <pybind11/stl/filesystem.h>
 
 #include <algorithm>
+#include <chrono>
 #include <filesystem>
 #include <limits>
 #include <memory>
 #include <optional>
 #include <string>
 #include <type_traits>
+#include <variant>
 #include <vector>
 
 #include "builders/builder.hpp"
@@ -58,6 +60,16 @@ struct PyTree {
   float ct = 1.f, ci = 1.f;
   std::string layout = "bvh2";
   Json result;                // build's result JSON; null for a tree read from a file
+};
+
+// A tree's wide layout (Tree.wide): the wide tree an evaluation of that layout
+// traverses, with the result's `layout` block for it.
+struct PyWide {
+  AnyWideTree tree;
+  Layout layout;
+  Json stats;
+  ScenePtr scene;
+  int width() const { return std::visit([](const auto& w) { return std::decay_t<decltype(w)>::kWidth; }, tree); }
 };
 
 py::object to_python(const Json& j) { return py::module_::import("json").attr("loads")(j.dump()); }
@@ -225,6 +237,38 @@ PyTree build(ScenePtr scene, const std::string& pipeline_text, const py::object&
   t.layout = spec.eval.layout;
   t.result = std::move(m.result);
   return t;
+}
+
+PyWide wide_of(const PyTree& t, const std::optional<std::string>& layout_in, const py::object& threads_in) {
+  const unsigned threads = checked(threads_in, "threads", kThreadsRange);
+  PyWide w;
+  w.layout = Layout::parse(layout_in.value_or(t.layout));
+  if (w.layout.config.width == 2)
+    throw InputError("layout " + w.layout.name + ": the binary tree itself (tree.nodes); wide() takes bvh4, bvh8, embree4 "
+                     "or embree8");
+  w.scene = t.scene;
+  {
+    py::gil_scoped_release nogil;
+    Executor exec(threads);
+    const auto t0 = std::chrono::steady_clock::now();
+    w.tree = wide_layout_tree(*t.scene, t.file.tree, w.layout, exec);
+    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    w.stats = wide_layout_json(w.layout, w.tree, t.ct, t.ci, ms);
+  }
+  return w;
+}
+
+// numpy's view of WideNode<W> (core/wide_tree.hpp): lo/hi[axis][slot], child[slot], count[slot].
+template <int W>
+py::dtype wide_node_dtype() {
+  using N = WideNode<W>;
+  py::dict d;
+  d["names"] = py::make_tuple("lo", "hi", "child", "count");
+  d["formats"] = py::make_tuple(py::make_tuple("<f4", py::make_tuple(3, W)), py::make_tuple("<f4", py::make_tuple(3, W)),
+                                py::make_tuple("<u4", W), py::make_tuple("<u4", W));
+  d["offsets"] = py::make_tuple(offsetof(N, lo), offsetof(N, hi), offsetof(N, child), offsetof(N, count));
+  d["itemsize"] = sizeof(N);
+  return py::dtype::from_args(d);
 }
 
 PyTree read_tree_file(const std::string& path, ScenePtr scene) {
@@ -396,10 +440,46 @@ PYBIND11_MODULE(_bvhlab, m) {
              write_file_atomic(path.string(), encode_tree(t.file.tree, t.file.triangle_count, t.file.scene_hash));
            },
            py::arg("path"))
+      .def("wide", &wide_of, py::arg("layout") = py::none(), py::arg("threads") = 0,
+           "The tree in a wide layout (bvh4, bvh8[:...], embree4, embree8[:...]; None: the tree's own\n"
+           "layout), as evaluate() traverses it: a WideTree with .nodes, .refs, .width, .pack and .stats.")
       .def("__repr__", [](const PyTree& t) {
         return "<bvhlab.Tree " + t.pipeline + " on " + t.scene->name + ": " + std::to_string(t.file.tree.nodes.size()) +
                " nodes, " + std::to_string(t.file.tree.refs.size()) + " refs>";
       });
+
+  py::class_<PyWide>(m, "WideTree")
+      .def_property_readonly("layout", [](const PyWide& w) { return w.layout.text(); })
+      .def_property_readonly("width", &PyWide::width)
+      .def_property_readonly("pack", [](const PyWide& w) { return std::visit([](const auto& t) { return t.pack; }, w.tree); })
+      .def_property_readonly("scene", [](const PyWide& w) { return std::const_pointer_cast<Scene>(w.scene); })
+      .def_property_readonly("stats", [](const PyWide& w) { return to_python(w.stats); })
+      .def_property_readonly("nodes",
+                             [](py::object self) {
+                               const PyWide& w = self.cast<const PyWide&>();
+                               return std::visit(
+                                   [&](const auto& t) {
+                                     constexpr int W = std::decay_t<decltype(t)>::kWidth;
+                                     return view(wide_node_dtype<W>(), {py::ssize_t(t.nodes.size())},
+                                                 {py::ssize_t(sizeof(WideNode<W>))}, t.nodes.data(), self);
+                                   },
+                                   w.tree);
+                             })
+      .def_property_readonly("refs",
+                             [](py::object self) {
+                               const PyWide& w = self.cast<const PyWide&>();
+                               return std::visit(
+                                   [&](const auto& t) {
+                                     return view(py::dtype::of<uint32_t>(), {py::ssize_t(t.refs.size())},
+                                                 {py::ssize_t(sizeof(uint32_t))}, t.refs.data(), self);
+                                   },
+                                   w.tree);
+                             })
+      .def("__repr__", [](const PyWide& w) {
+        const size_t nodes = std::visit([](const auto& t) { return t.nodes.size(); }, w.tree);
+        return "<bvhlab.WideTree " + w.layout.name + " on " + w.scene->name + ": " + std::to_string(nodes) + " nodes>";
+      });
+  m.attr("EMPTY_SLOT") = kEmptySlot;
 
   m.def("scene",
         [](const std::string& name, bool quiet) {

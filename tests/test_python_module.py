@@ -453,7 +453,8 @@ def test_the_docs_example_is_the_example_file():
     root = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..")
     doc = open(os.path.join(root, "docs", "python.md")).read()
     code = open(os.path.join(root, "docs", "examples", "python_three_trees.py")).read()
-    shown = re.search(r"```python\n(.*?)```\n", doc, re.S).group(1)
+    example = doc[doc.index("## Example: three trees of a numpy mesh"):]
+    shown = re.search(r"```python\n(.*?)```\n", example, re.S).group(1)
     body = code[code.index('"""', 3) + 3:].lstrip("\n")
     assert shown == body
 
@@ -494,3 +495,79 @@ def test_refit_builds_the_clis_tree_and_names_pythons_arguments(tmp_path):
         with pytest.raises(ValueError) as e:
             bvhlab.build(bvhlab.scene(a), *args, **kwargs)
         assert str(e.value) == line.replace("--builder", "pipeline").replace("--refit-to", "refit_to"), (line, e.value)
+
+
+@pytest.mark.parametrize("layout", ["bvh4", "bvh8", "bvh8:pack=1,collapse=greedy", "embree4", "embree8:quality=high"])
+def test_wide_trees_are_the_trees_evaluate_traverses(grid, layout):
+    """tree.wide(layout) is the wide tree an evaluation of that layout traverses: its
+    statistics are the result's layout block, and its nodes hold every triangle in boxes
+    that contain them, in the structure core/wide_tree.hpp describes."""
+    tree = bvhlab.build(grid, "binned_sah", threads=2)
+    w = tree.wide(layout, threads=2)
+    ev = bvhlab.evaluate(grid, tree, rays=["primary"], width=8, threads=2, embree_native=False, layout=layout)
+    drop = lambda d: {k: v for k, v in d.items() if k != "collapse_ms"}
+    assert drop(w.stats) == drop(ev["layout"]) and w.width == w.stats["width"] and w.scene is not None
+    W = w.width
+    nodes, refs = w.nodes, w.refs
+    assert nodes.dtype.itemsize == 32 * W and len(nodes) == w.stats["nodes"] and not nodes.flags.writeable
+    assert w.pack == (1 if "pack=1" in layout else 4)
+    lo, hi, child, count = nodes["lo"], nodes["hi"], nodes["child"], nodes["count"]
+    assert lo.shape == hi.shape == (len(nodes), 3, W) and child.shape == count.shape == (len(nodes), W)
+    empty = (count == 0) & (child == bvhlab.EMPTY_SLOT)
+    leaf = count > 0
+    inner = (count == 0) & ~empty
+    assert np.all(np.isposinf(lo.transpose(0, 2, 1)[empty])) and np.all(np.isneginf(hi.transpose(0, 2, 1)[empty]))
+    # Every node but the root is one inner slot's child, below its parent.
+    parents = np.nonzero(inner)[0]
+    assert np.all(child[inner] > parents)
+    assert sorted(child[inner].tolist()) == list(range(1, len(nodes)))
+    assert leaf.sum() == w.stats["leaves"] and np.all(child[leaf] % w.pack == 0)
+    # Each leaf's triangles lie in its box; padding slots alone hold EMPTY_SLOT.
+    split = "quality=high" in layout  # Embree's spatial splits
+    tris = grid.triangles
+    used = np.zeros(len(refs), bool)
+    for n, s in zip(*np.nonzero(leaf)):
+        ids = refs[child[n, s]:child[n, s] + count[n, s]]
+        used[child[n, s]:child[n, s] + count[n, s]] = True
+        assert np.all(ids != bvhlab.EMPTY_SLOT)
+        t = tris[ids]
+        if split:  # a box holds the part of each triangle on its side of the splits
+            assert np.all(t.min(axis=1) <= hi[n, :, s]) and np.all(t.max(axis=1) >= lo[n, :, s])
+        else:
+            assert np.all(t.min(axis=(0, 1)) >= lo[n, :, s]) and np.all(t.max(axis=(0, 1)) <= hi[n, :, s])
+    assert np.all(refs[~used] == bvhlab.EMPTY_SLOT)
+    held = np.sort(refs[used])
+    if split:
+        assert np.array_equal(np.unique(held), np.arange(grid.triangle_count))  # spatial splits may repeat one
+    elif layout.startswith("embree"):
+        assert np.array_equal(held, np.arange(grid.triangle_count))
+    else:
+        assert np.array_equal(held, np.sort(tree.refs))
+    # Deterministic, whatever the thread count; the arrays outlive their WideTree.
+    again = tree.wide(layout, threads=1)
+    assert again.nodes.tobytes() == nodes.tobytes() and again.refs.tobytes() == refs.tobytes()
+    del w, again, tree
+    assert nodes["count"].sum() == used.sum()
+
+
+def test_wide_refuses_the_binary_layout_and_bad_arguments(grid):
+    tree = bvhlab.build(grid, "median")
+    assert tree.layout == "bvh2"
+    with pytest.raises(ValueError, match="^layout bvh2: the binary tree itself"):
+        tree.wide()
+    with pytest.raises(ValueError, match="bvh5"):
+        tree.wide("bvh5")
+    with pytest.raises(ValueError, match="threads"):
+        tree.wide("bvh4", threads=-1)
+    assert tree.wide("bvh4").width == 4 and bvhlab.build(grid, "median", layout="bvh8").wide().width == 8
+
+
+def test_the_docs_wide_tree_snippet_prints_the_fill_rate_twice(capsys):
+    """docs/python.md's WideTree snippet runs, and its count of used slots is the fill rate."""
+    root = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..")
+    doc = open(os.path.join(root, "docs", "python.md")).read()
+    snippet = doc[doc.index("the share of the 8 slots of each bvh8 node"):]
+    code = re.search(r"```python\n(.*?)```\n", snippet, re.S).group(1)
+    exec(code, {"bvhlab": bvhlab})
+    a, b = map(float, capsys.readouterr().out.split())
+    assert 0 < a <= 1 and a == pytest.approx(b, rel=1e-12)

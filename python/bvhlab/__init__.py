@@ -10,9 +10,9 @@ import io
 import os
 
 from . import _bvhlab
-from ._bvhlab import Scene, Tree
+from ._bvhlab import EMPTY_SLOT, Scene, Tree, WideTree
 
-__all__ = ["Scene", "Tree", "Evaluation", "scene", "scene_from_arrays", "build", "read_tree", "evaluate",
+__all__ = ["Scene", "Tree", "WideTree", "EMPTY_SLOT", "Evaluation", "scene", "scene_from_arrays", "build", "read_tree", "evaluate",
            "builders", "load_results"]
 
 
