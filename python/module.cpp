@@ -400,6 +400,40 @@ PYBIND11_MODULE(_bvhlab, m) {
         return "<bvhlab.Scene " + s.name + ": " + std::to_string(s.triangle_count()) + " triangles>";
       });
 
+  // Before Tree, whose wide() returns it: a signature names only classes already known.
+  py::class_<PyWide>(m, "WideTree")
+      .def_property_readonly("layout", [](const PyWide& w) { return w.layout.text(); })
+      .def_property_readonly("width", &PyWide::width)
+      .def_property_readonly("pack", [](const PyWide& w) { return std::visit([](const auto& t) { return t.pack; }, w.tree); })
+      .def_property_readonly("scene", [](const PyWide& w) { return std::const_pointer_cast<Scene>(w.scene); })
+      .def_property_readonly("stats", [](const PyWide& w) { return to_python(w.stats); })
+      .def_property_readonly("nodes",
+                             [](py::object self) {
+                               const PyWide& w = self.cast<const PyWide&>();
+                               return std::visit(
+                                   [&](const auto& t) {
+                                     constexpr int W = std::decay_t<decltype(t)>::kWidth;
+                                     return view(wide_node_dtype<W>(), {py::ssize_t(t.nodes.size())},
+                                                 {py::ssize_t(sizeof(WideNode<W>))}, t.nodes.data(), self);
+                                   },
+                                   w.tree);
+                             })
+      .def_property_readonly("refs",
+                             [](py::object self) {
+                               const PyWide& w = self.cast<const PyWide&>();
+                               return std::visit(
+                                   [&](const auto& t) {
+                                     return view(py::dtype::of<uint32_t>(), {py::ssize_t(t.refs.size())},
+                                                 {py::ssize_t(sizeof(uint32_t))}, t.refs.data(), self);
+                                   },
+                                   w.tree);
+                             })
+      .def("__repr__", [](const PyWide& w) {
+        const size_t nodes = std::visit([](const auto& t) { return t.nodes.size(); }, w.tree);
+        return "<bvhlab.WideTree " + w.layout.name + " on " + w.scene->name + ": " + std::to_string(nodes) + " nodes>";
+      });
+  m.attr("EMPTY_SLOT") = kEmptySlot;
+
   py::class_<PyTree>(m, "Tree")
       .def_property_readonly("scene", [](const PyTree& t) { return std::const_pointer_cast<Scene>(t.scene); })
       .def_property_readonly("pipeline", [](const PyTree& t) { return t.pipeline; })
@@ -448,38 +482,6 @@ PYBIND11_MODULE(_bvhlab, m) {
                " nodes, " + std::to_string(t.file.tree.refs.size()) + " refs>";
       });
 
-  py::class_<PyWide>(m, "WideTree")
-      .def_property_readonly("layout", [](const PyWide& w) { return w.layout.text(); })
-      .def_property_readonly("width", &PyWide::width)
-      .def_property_readonly("pack", [](const PyWide& w) { return std::visit([](const auto& t) { return t.pack; }, w.tree); })
-      .def_property_readonly("scene", [](const PyWide& w) { return std::const_pointer_cast<Scene>(w.scene); })
-      .def_property_readonly("stats", [](const PyWide& w) { return to_python(w.stats); })
-      .def_property_readonly("nodes",
-                             [](py::object self) {
-                               const PyWide& w = self.cast<const PyWide&>();
-                               return std::visit(
-                                   [&](const auto& t) {
-                                     constexpr int W = std::decay_t<decltype(t)>::kWidth;
-                                     return view(wide_node_dtype<W>(), {py::ssize_t(t.nodes.size())},
-                                                 {py::ssize_t(sizeof(WideNode<W>))}, t.nodes.data(), self);
-                                   },
-                                   w.tree);
-                             })
-      .def_property_readonly("refs",
-                             [](py::object self) {
-                               const PyWide& w = self.cast<const PyWide&>();
-                               return std::visit(
-                                   [&](const auto& t) {
-                                     return view(py::dtype::of<uint32_t>(), {py::ssize_t(t.refs.size())},
-                                                 {py::ssize_t(sizeof(uint32_t))}, t.refs.data(), self);
-                                   },
-                                   w.tree);
-                             })
-      .def("__repr__", [](const PyWide& w) {
-        const size_t nodes = std::visit([](const auto& t) { return t.nodes.size(); }, w.tree);
-        return "<bvhlab.WideTree " + w.layout.name + " on " + w.scene->name + ": " + std::to_string(nodes) + " nodes>";
-      });
-  m.attr("EMPTY_SLOT") = kEmptySlot;
 
   m.def("scene",
         [](const std::string& name, bool quiet) {
