@@ -522,7 +522,7 @@ int cmd_eval(const EvalCliOptions& o) {
   if (layout.config.width != 2) pick_kernel(int(layout.config.width), o.kernel);
   HeatmapSpec hm;
   if (heatmap) {
-    hm = {o.heatmap_dir, std::filesystem::path(o.tree_in).stem().string(), o.tree_in, "--heatmap"};
+    hm = {o.heatmap_dir, std::filesystem::path(o.tree_in).stem().string(), o.tree_in, "--heatmap", ""};
     // Before the scene loads, by the scene's name as given (the hash is checked once it
     // is loaded, in add_evaluation).
     check_heatmap_source(hm, {o.scene, "", "file:" + o.tree_in, o.tree_in, o.layout, to_string(camera), o.width, o.width});

@@ -141,7 +141,8 @@ std::vector<std::string> write_heatmaps(const HeatmapSpec& spec, const Json& j, 
   const Json& camera = primary.at("camera");
   const std::string scene = j.at("scene").at("name").get<std::string>();
   if (camera.is_null() || counters.empty())
-    throw InputError(spec.option + ": " + scene + " has no included triangles, so no primary rays and no heatmap");
+    throw InputError((spec.asked_by.empty() ? spec.option : spec.asked_by) + ": " + scene +
+                     " has no included triangles, so no primary rays and no heatmap");
   const uint32_t width = camera.at("width").get<uint32_t>(), height = camera.at("height").get<uint32_t>();
   if (uint64_t(width) * height != counters.size())
     throw InternalError("write_heatmaps: " + std::to_string(counters.size()) + " primary rays for a " +

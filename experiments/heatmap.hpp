@@ -28,6 +28,9 @@ struct HeatmapSpec {
   std::string label;  // names the tree in file names and charts: a tree file's stem, or the pipeline
   std::string tree;   // the tree file the tree was read from; empty for a tree built in this run
   std::string option = "--heatmap";  // the option that named dir, for messages ("--out" for bvhlab run)
+  // What asked for the heatmaps, for messages about having none ("heatmaps", the
+  // experiment's field, for bvhlab run); empty: `option`, which did both.
+  std::string asked_by;
 };
 
 // "node_tests", "tri_tests", "total_tests" (their sum), in that order.

@@ -137,7 +137,7 @@ namespace {
 
 // Where a configuration's heatmaps go: OUT/heatmaps, named by the pipeline.
 HeatmapSpec heatmap_spec(const std::string& out_dir, const RunConfig& c) {
-  return {(fs::path(out_dir) / "heatmaps").string(), c.pipeline, "", "--out"};
+  return {(fs::path(out_dir) / "heatmaps").string(), c.pipeline, "", "--out", "heatmaps"};
 }
 
 // A finished configuration whose heatmaps were asked for but are gone (removed by
@@ -257,6 +257,20 @@ int cmd_run(const std::string& experiment_path, const RunnerOptions& o) {
   std::vector<const RunConfig*> mine;
   for (const RunConfig& c : e.runs)
     if (c.group % o.shards == o.shard - 1) mine.push_back(&c);  // a group's layouts share one build
+  // Two configurations whose heatmap files would have one name (file names keep letters,
+  // digits, '-' and '_' only): refused before any build, in every shard alike and by --dry-run,
+  // rather than failing the second when it is measured.
+  std::map<std::string, const RunConfig*> heatmap_owner;
+  for (const RunConfig& c : e.runs) {
+    if (!c.heatmaps) continue;
+    const std::string stem = heatmap_stem(c.scene, c.pipeline, c.layout);
+    const auto [it, added] = heatmap_owner.emplace(stem, &c);
+    const RunConfig& first = *it->second;
+    if (!added && (first.scene != c.scene || first.pipeline != c.pipeline || first.layout != c.layout))
+      throw InputError(experiment_path + ": heatmaps: " + first.scene + " " + first.pipeline + " " + first.layout + " and " +
+                       c.scene + " " + c.pipeline + " " + c.layout + " would both write heatmaps/" + stem +
+                       ".*; rename one, or drop \"heatmaps\"");
+  }
   if (o.dry_run) {
     for (const RunConfig* c : mine)
       std::cout << c->index << "  " << c->scene << "  " << c->pipeline << "  threads " << c->threads << "  layout "
@@ -266,20 +280,6 @@ int cmd_run(const std::string& experiment_path, const RunnerOptions& o) {
   }
   if (o.out_dir.empty()) throw InputError("run: --out DIR is required (where the results go)");
   check_out_dir(o.out_dir, e.name);
-  // Two configurations whose heatmap files would have one name (file names keep letters,
-  // digits, '-' and '_' only): refused before any build, in every shard alike, rather than
-  // failing the second when it is measured.
-  std::map<std::string, const RunConfig*> heatmap_owner;
-  for (const RunConfig& c : e.runs) {
-    if (!c.heatmaps) continue;
-    const std::string stem = heatmap_stem(c.scene, c.pipeline, c.layout);
-    const auto [it, added] = heatmap_owner.emplace(stem, &c);
-    const RunConfig& o = *it->second;
-    if (!added && (o.scene != c.scene || o.pipeline != c.pipeline || o.layout != c.layout))
-      throw InputError(experiment_path + ": heatmaps: " + o.scene + " " + o.pipeline + " " + o.layout + " and " +
-                       c.scene + " " + c.pipeline + " " + c.layout + " would both write heatmaps/" + stem +
-                       ".*; rename one, or drop \"heatmaps\"");
-  }
   // Before any build: heatmaps this run would write over another source's (a resumed
   // run with another primary_width, another scene of the same name). The scene's hash
   // is checked again once it is loaded, before its rays.

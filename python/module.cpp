@@ -170,7 +170,9 @@ py::array native_order(const py::array& a) {
 
 ScenePtr scene_from_arrays(const py::object& vertices_in, const py::object& triangles_in, const std::string& name) {
   py::array vertices = py::array::ensure(vertices_in), triangles = py::array::ensure(triangles_in);
-  if (!vertices || !triangles) throw InputError("vertices and triangles must be numpy arrays (or convertible to them)");
+  // A ragged list (rows of different lengths) is what numpy will not convert.
+  for (const auto& [a, what] : {std::pair{&vertices, "vertices"}, std::pair{&triangles, "triangles"}})
+    if (!*a) throw InputError(std::string(what) + ": not convertible to a numpy array (rows of unequal length?)");
   expect_rows_by_3(vertices, "vertices", "N");
   expect_rows_by_3(triangles, "triangles", "M");
   vertices = native_order(vertices);
@@ -325,8 +327,8 @@ py::tuple evaluate_tree(ScenePtr scene, const PyTree& tree, const py::object& ra
   // built tree by its pipeline.
   if (!heatmap_dir.empty())
     spec.heatmap = tree.tree_name.is_string()
-                       ? HeatmapSpec{heatmap_dir, std::filesystem::path(what).stem().string(), what, "heatmap_dir"}
-                       : HeatmapSpec{heatmap_dir, tree.pipeline, "", "heatmap_dir"};
+                       ? HeatmapSpec{heatmap_dir, std::filesystem::path(what).stem().string(), what, "heatmap_dir", ""}
+                       : HeatmapSpec{heatmap_dir, tree.pipeline, "", "heatmap_dir", ""};
   expect_tree_matches(tree.file, *scene, what);
   EvalResult kept;
   EvalRun run;

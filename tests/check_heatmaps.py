@@ -257,8 +257,18 @@ for d in ("a.b", "a_b"):
     os.makedirs(w(d), exist_ok=True)
     run(["export", "proc:grid:n=4", "--out", w(d, "m.off")])
 json.dump(dict(exp, scenes=[w("a.b", "m.off"), w("a_b", "m.off")], rays=["primary"]), open(w("heat_clash.json"), "w"))
-refused(["run", w("heat_clash.json"), "--out", w("exp3")], w("exp3"), "heat_clash.json", w("a.b", "m.off"),
-        w("a_b", "m.off"), "would both write heatmaps/")
+for dry in ([], ["--dry-run"]):
+    refused(["run", w("heat_clash.json"), "--out", w("exp3")] + dry, w("exp3"), "heat_clash.json", w("a.b", "m.off"),
+            w("a_b", "m.off"), "would both write heatmaps/")
+# A scene without included triangles has no primary rays: that configuration fails, and
+# its error names the experiment's field that asked for heatmaps.
+with open(w("nan.off"), "w") as f:
+    f.write("OFF\n3 1 0\nnan 0 0\n1 0 0\n0 1 0\n3 0 1 2\n")
+json.dump(dict(exp, scenes=[w("nan.off")], rays=["primary"]), open(w("heat_nan.json"), "w"))
+run(["run", w("heat_nan.json"), "--out", w("exp4"), "--quiet"], code=1, env=NO_PNG)
+err = json.load(open(w("exp4", "results.json")))["results"][0].get("error", "")
+check(err == f"heatmaps: {w('nan.off')} has no included triangles, so no primary rays and no heatmap",
+      f"run of a scene without included triangles: error {err!r}")
 
 # Bad input: exit 2, one line, nothing written.
 run(["build", "proc:grid:n=20", "--builder", "median", "--tree", w("grid.bvh"), "--quiet"])

@@ -49,7 +49,7 @@ TEST_CASE("heatmap file names keep letters digits - and _ of scene tree and layo
 
 TEST_CASE("heatmap files of another source are refused and the same source passes", "[heatmap]") {
   const std::string d = test::scratch_dir("heatmap_source");
-  const HeatmapSpec spec{d, "median", "trees/median.bvh", "--heatmap"};
+  const HeatmapSpec spec{d, "median", "trees/median.bvh", "--heatmap", ""};
   const HeatmapSource src{"cgal:bunny00", "00ff", "file:trees/median.bvh", "trees/median.bvh", "bvh2", "framed", 64, 64};
   check_heatmap_source(spec, src);  // nothing there yet
   // The fields write_heatmaps writes that say where a heatmap came from.

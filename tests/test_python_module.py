@@ -247,6 +247,8 @@ def test_bad_arrays_raise_value_error():
         ((v, t.astype(np.float64)), "triangles: dtype float64, expected int32, int64, uint32 or uint64"),
         ((v, np.where(t == 3, len(v), t)), r"triangles\[\d+, \d\] = 25: not a vertex index \(0..25-1\)"),
         ((v, np.where(t == 3, -1, t)), r"= -1: not a vertex index"),
+        (([[0, 0, 0], [1, 0]], t), r"^vertices: not convertible to a numpy array \(rows of unequal length\?\)$"),
+        ((v, [[0, 1, 2], [0, 1]]), r"^triangles: not convertible to a numpy array"),
         ((v, t, 7), None),
     ]
     for args, message in cases:
