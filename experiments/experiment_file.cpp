@@ -266,6 +266,16 @@ Experiment load_experiment(const std::string& path, const std::vector<std::strin
         ++group;
       }
   if (e.runs.empty()) throw InputError(path + ": the experiment expands to no runs");
+  // A scene, pipeline or thread count listed twice gives one configuration twice: one
+  // run file, measured once and reported twice.
+  std::map<std::string, size_t> seen;
+  for (const RunConfig& c : e.runs) {
+    const auto [it, fresh] = seen.emplace(c.id(), c.index);
+    if (!fresh)
+      throw InputError(path + ": configurations " + std::to_string(it->second) + " and " + std::to_string(c.index) +
+                       " are the same (" + c.scene + ", " + c.pipeline + ", threads " + std::to_string(c.threads) +
+                       ", layout " + c.layout + "): a scene, pipeline or thread count is listed twice");
+  }
   return e;
 }
 

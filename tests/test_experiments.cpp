@@ -257,6 +257,11 @@ TEST_CASE("experiment mistakes are refused before anything runs, naming file and
       {R"({"scenes": ["proc:single"], "pipelines": ["median"], "layouts": [8]})", "layouts[0]: expected a string"},
       {R"({"scenes": ["proc:single"], "pipelines": ["median"], "layouts": ["bvh8", "bvh8:collapse=sah"]})",
        "layouts[1]: 'bvh8:collapse=sah' is the layout of layouts[0]"},
+      // One configuration twice would be one run file, measured once and reported twice.
+      {R"({"scenes": ["proc:single", "proc:single"], "pipelines": ["median"]})",
+       "configurations 0 and 1 are the same (proc:single, median, threads 0, layout bvh2)"},
+      {R"({"scenes": ["proc:single"], "pipelines": ["median", "lbvh", "median"]})", "configurations 0 and 2 are the same"},
+      {R"({"scenes": ["proc:single"], "pipelines": ["median"], "threads": [1, 2, 1]})", "configurations 0 and 2 are the same"},
   };
   int i = 0;
   for (const Case& c : cases) {
