@@ -241,10 +241,13 @@ PyTree build(ScenePtr scene, const std::string& pipeline_text, const py::object&
   return t;
 }
 
-PyWide wide_of(const PyTree& t, const std::optional<std::string>& layout_in, const py::object& threads_in) {
+PyWide wide_of(const PyTree& t, const py::object& layout_in, const py::object& threads_in) {
   const unsigned threads = checked(threads_in, "threads", kThreadsRange);
+  if (!layout_in.is_none() && !py::isinstance<py::str>(layout_in))  // as the module's Python functions say it
+    throw py::type_error("layout: expected a string or None, got " +
+                         py::str(py::type::handle_of(layout_in).attr("__name__")).cast<std::string>());
   PyWide w;
-  w.layout = Layout::parse(layout_in.value_or(t.layout));
+  w.layout = Layout::parse(layout_in.is_none() ? t.layout : layout_in.cast<std::string>());
   if (w.layout.config.width == 2)
     throw InputError("layout " + w.layout.name + ": the binary tree itself (tree.nodes); wide() takes bvh4, bvh8, embree4 "
                      "or embree8");

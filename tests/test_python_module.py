@@ -573,3 +573,33 @@ def test_the_docs_wide_tree_snippet_prints_the_fill_rate_twice(capsys):
     exec(code, {"bvhlab": bvhlab})
     a, b = map(float, capsys.readouterr().out.split())
     assert 0 < a <= 1 and a == pytest.approx(b, rel=1e-12)
+
+
+def test_arguments_of_the_wrong_type_are_one_line_type_errors(grid):
+    """Each argument of the wrong type names itself in one line, instead of pybind11's
+    dump of the whole signature; 0/1 and numpy bools still serve as flags."""
+    tree = bvhlab.build(grid, "median")
+    ev = dict(rays=["primary"], width=4, embree_native=False, exact_rays=0)
+    cases = [
+        (lambda: bvhlab.build(grid, 3), "pipeline: expected a string, got int"),
+        (lambda: bvhlab.build(grid, "median", layout=8), "layout: expected a string or None, got int"),
+        (lambda: bvhlab.build("cgal:bunny00", "median"), r"scene: expected a bvhlab.Scene \(.*\), got str"),
+        (lambda: bvhlab.build(grid, "median+refit", refit_to="x"), "refit_to: expected a bvhlab.Scene"),
+        (lambda: bvhlab.evaluate(grid, "tree.bvh"), r"tree: expected a bvhlab.Tree \(.*\), got str"),
+        (lambda: bvhlab.evaluate(grid, tree, **dict(ev, rays=5)), "rays: expected a list of ray set names"),
+        (lambda: bvhlab.evaluate(grid, tree, **dict(ev, rays=["primary", 2])), r"rays\[\]: expected a string, got int"),
+        (lambda: bvhlab.evaluate(grid, tree, **dict(ev, camera=None)), "camera: expected a string, got NoneType"),
+        (lambda: bvhlab.evaluate(grid, tree, **dict(ev, kernel=2)), "kernel: expected a string, got int"),
+        (lambda: bvhlab.evaluate(grid, tree, **dict(ev, embree_native="no")), "embree_native: expected True or False, got str"),
+        (lambda: bvhlab.evaluate(grid, tree, **dict(ev, epo=2)), "epo: expected True or False, got int"),
+        (lambda: bvhlab.scene("proc:single", quiet="yes"), "quiet: expected True or False, got str"),
+        (lambda: bvhlab.read_tree("x.bvh", 5), "scene: expected a bvhlab.Scene"),
+        (lambda: tree.wide(3), "layout: expected a string or None, got int"),
+        (lambda: bvhlab.scene_from_arrays(*grid_mesh(2), name=4), "name: expected a string, got int"),
+    ]
+    for call, message in cases:
+        with pytest.raises(TypeError, match=f"^{message}") as e:
+            call()
+        assert len(str(e.value).splitlines()) == 1, str(e.value)
+    assert bvhlab.evaluate(grid, tree, **dict(ev, embree_native=np.bool_(False), quiet=1))["rays"]["primary"]["count"] == 16
+    assert bvhlab.scene("proc:single", quiet=0).triangle_count == 1

@@ -7,6 +7,7 @@ a broken invariant raises RuntimeError. Every path may be a str or a pathlib.Pat
 """
 
 import io
+import numbers
 import os
 
 from . import _bvhlab
@@ -16,10 +17,42 @@ __all__ = ["Scene", "Tree", "WideTree", "EMPTY_SLOT", "Evaluation", "scene", "sc
            "builders", "load_results"]
 
 
+def _text(value, name, optional=False):
+    """A text argument as the C++ side takes it. Anything else is a one-line TypeError
+    naming the argument (pybind11's own would print the whole signature)."""
+    if isinstance(value, str) or (optional and value is None):
+        return value
+    raise TypeError(f"{name}: expected a string{' or None' if optional else ''}, got {type(value).__name__}")
+
+
+def _flag(value, name):
+    """A true/false argument: a bool (numpy's too) or the integer 0 or 1; never a text, or
+    another number, read as one."""
+    if isinstance(value, bool) or type(value).__name__ == "bool_" or (isinstance(value, numbers.Integral) and
+                                                                      value in (0, 1)):
+        return bool(value)
+    raise TypeError(f"{name}: expected True or False, got {type(value).__name__}")
+
+
+def _object(value, cls, name, how):
+    """A Scene or Tree argument; None is left to the C++ side, which says it is None."""
+    if value is None or isinstance(value, cls):
+        return value
+    raise TypeError(f"{name}: expected a bvhlab.{cls.__name__} ({how}), got {type(value).__name__}")
+
+
+def _scene(value, name="scene"):
+    return _object(value, Scene, name, "bvhlab.scene() or bvhlab.scene_from_arrays() makes one")
+
+
+def _tree(value):
+    return _object(value, Tree, "tree", "bvhlab.build() or bvhlab.read_tree() makes one")
+
+
 def scene(name, quiet=True):
     """Loads any scene argument the CLI takes: a mesh file, cgal:NAME, proc:NAME[:k=v,...],
     with modifiers (@subdiv=K, @lod=R). quiet=False lets the loader's warnings reach stderr."""
-    return _bvhlab.scene(os.fspath(name), quiet)
+    return _bvhlab.scene(os.fspath(name), _flag(quiet, "quiet"))
 
 
 def scene_from_arrays(vertices, triangles, name="arrays"):
@@ -27,7 +60,7 @@ def scene_from_arrays(vertices, triangles, name="arrays"):
     stored as float32, as every scene is) and an M x 3 array of vertex indices (int32, int64, uint32
     or uint64). Triangles with a non-finite vertex are kept and marked excluded, as the
     file loaders do."""
-    return _bvhlab.scene_from_arrays(vertices, triangles, name)
+    return _bvhlab.scene_from_arrays(vertices, triangles, _text(name, "name"))
 
 
 def build(scene, pipeline, threads=0, layout=None, refit_to=None):
@@ -36,12 +69,13 @@ def build(scene, pipeline, threads=0, layout=None, refit_to=None):
     "embree8[:...]"; None: "bvh2") is what evaluate() then traverses by default; the
     collapsed tree's statistics are tree.layout_stats. refit_to: the target scene of a
     pipeline with a refit pass. tree.result is the dict `bvhlab build --json` writes."""
-    return _bvhlab.build(scene, pipeline, threads, layout, refit_to)
+    return _bvhlab.build(_scene(scene), _text(pipeline, "pipeline"), threads, _text(layout, "layout", True),
+                         _scene(refit_to, "refit_to"))
 
 
 def read_tree(path, scene):
     """Reads a .bvh tree file written for scene (its triangle count and hash must match)."""
-    return _bvhlab.read_tree(os.fspath(path), scene)
+    return _bvhlab.read_tree(os.fspath(path), _scene(scene))
 
 
 # Columns of hex digits that pandas would read as numbers when no letter is among them.
@@ -78,9 +112,19 @@ def evaluate(scene, tree, rays=("primary", "diffuse"), width=256, threads=0, emb
     write the primary rays' heatmaps there, as --heatmap does (adds primary to rays).
     quiet: no warnings about rays that disagree with the reference on stderr (the
     result still counts them). Returns an Evaluation."""
-    result, counts = _bvhlab.evaluate(scene, tree, rays, width, threads, embree_native, epo, exact_rays, camera,
-                                      layout, kernel, ct, ci, os.fspath(debug_out),
-                                      "" if heatmap_dir is None else os.fspath(heatmap_dir), quiet)
+    if not isinstance(rays, str):
+        try:
+            rays = [_text(r, "rays[]") for r in rays]
+        except TypeError as e:
+            if not hasattr(rays, "__iter__"):
+                raise TypeError(f"rays: expected a list of ray set names or comma-separated text, got "
+                                f"{type(rays).__name__}") from None
+            raise e
+    result, counts = _bvhlab.evaluate(_scene(scene), _tree(tree), rays, width, threads, _flag(embree_native, "embree_native"),
+                                      _flag(epo, "epo"),
+                                      exact_rays, _text(camera, "camera"), _text(layout, "layout", True),
+                                      _text(kernel, "kernel"), ct, ci, os.fspath(debug_out),
+                                      "" if heatmap_dir is None else os.fspath(heatmap_dir), _flag(quiet, "quiet"))
     return Evaluation(result, counts)
 
 
