@@ -140,6 +140,23 @@ HeatmapSpec heatmap_spec(const std::string& out_dir, const RunConfig& c) {
   return {(fs::path(out_dir) / "heatmaps").string(), c.pipeline, "", "--out", "heatmaps"};
 }
 
+// Two configurations whose heatmap files would have one name (file names keep letters,
+// digits, '-' and '_' only): refused before any build, in every shard alike and by
+// --dry-run, rather than failing the second when it is measured.
+void refuse_heatmap_clashes(const Experiment& e, const std::string& path) {
+  std::map<std::string, const RunConfig*> owner;
+  for (const RunConfig& c : e.runs) {
+    if (!c.heatmaps) continue;
+    const std::string stem = heatmap_stem(c.scene, heatmap_spec("", c).label, c.layout);
+    const auto [it, added] = owner.emplace(stem, &c);
+    const RunConfig& first = *it->second;
+    if (!added && (first.scene != c.scene || first.pipeline != c.pipeline || first.layout != c.layout))
+      throw InputError(path + ": heatmaps: " + first.scene + " " + first.pipeline + " " + first.layout + " and " +
+                       c.scene + " " + c.pipeline + " " + c.layout + " would both write heatmaps/" + stem +
+                       ".*; rename one, or drop \"heatmaps\"");
+  }
+}
+
 // A finished configuration whose heatmaps were asked for but are gone (removed by
 // hand, or never drawn): its result alone would leave plot without them.
 bool heatmaps_missing(const std::string& out_dir, const RunConfig& c, const Json& result) {
@@ -257,20 +274,7 @@ int cmd_run(const std::string& experiment_path, const RunnerOptions& o) {
   std::vector<const RunConfig*> mine;
   for (const RunConfig& c : e.runs)
     if (c.group % o.shards == o.shard - 1) mine.push_back(&c);  // a group's layouts share one build
-  // Two configurations whose heatmap files would have one name (file names keep letters,
-  // digits, '-' and '_' only): refused before any build, in every shard alike and by --dry-run,
-  // rather than failing the second when it is measured.
-  std::map<std::string, const RunConfig*> heatmap_owner;
-  for (const RunConfig& c : e.runs) {
-    if (!c.heatmaps) continue;
-    const std::string stem = heatmap_stem(c.scene, c.pipeline, c.layout);
-    const auto [it, added] = heatmap_owner.emplace(stem, &c);
-    const RunConfig& first = *it->second;
-    if (!added && (first.scene != c.scene || first.pipeline != c.pipeline || first.layout != c.layout))
-      throw InputError(experiment_path + ": heatmaps: " + first.scene + " " + first.pipeline + " " + first.layout + " and " +
-                       c.scene + " " + c.pipeline + " " + c.layout + " would both write heatmaps/" + stem +
-                       ".*; rename one, or drop \"heatmaps\"");
-  }
+  refuse_heatmap_clashes(e, experiment_path);
   if (o.dry_run) {
     for (const RunConfig* c : mine)
       std::cout << c->index << "  " << c->scene << "  " << c->pipeline << "  threads " << c->threads << "  layout "

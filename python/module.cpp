@@ -241,16 +241,10 @@ PyTree build(ScenePtr scene, const std::string& pipeline_text, const py::object&
   return t;
 }
 
-PyWide wide_of(const PyTree& t, const py::object& layout_in, const py::object& threads_in) {
+PyWide wide_of(const PyTree& t, const std::optional<std::string>& layout, const py::object& threads_in) {
   const unsigned threads = checked(threads_in, "threads", kThreadsRange);
-  if (!layout_in.is_none() && !py::isinstance<py::str>(layout_in))  // as the module's Python functions say it
-    throw py::type_error("layout: expected a string or None, got " +
-                         py::str(py::type::handle_of(layout_in).attr("__name__")).cast<std::string>());
   PyWide w;
-  w.layout = Layout::parse(layout_in.is_none() ? t.layout : layout_in.cast<std::string>());
-  if (w.layout.config.width == 2)
-    throw InputError("layout " + w.layout.name + ": the binary tree itself (tree.nodes); wide() takes bvh4, bvh8, embree4 "
-                     "or embree8");
+  w.layout = Layout::parse(layout.value_or(t.layout));  // bvh2 is refused by wide_layout_tree
   w.scene = t.scene;
   {
     py::gil_scoped_release nogil;
@@ -479,14 +473,12 @@ PYBIND11_MODULE(_bvhlab, m) {
              write_file_atomic(path.string(), encode_tree(t.file.tree, t.file.triangle_count, t.file.scene_hash));
            },
            py::arg("path"))
-      .def("wide", &wide_of, py::arg("layout") = py::none(), py::arg("threads") = 0,
-           "The tree in a wide layout (bvh4, bvh8[:...], embree4, embree8[:...]; None: the tree's own\n"
-           "layout), as evaluate() traverses it: a WideTree with .nodes, .refs, .width, .pack and .stats.")
+      // Tree.wide (bvhlab/__init__.py) checks the layout's type as the module's functions do.
+      .def("_wide", &wide_of, py::arg("layout"), py::arg("threads"))
       .def("__repr__", [](const PyTree& t) {
         return "<bvhlab.Tree " + t.pipeline + " on " + t.scene->name + ": " + std::to_string(t.file.tree.nodes.size()) +
                " nodes, " + std::to_string(t.file.tree.refs.size()) + " refs>";
       });
-
 
   m.def("scene",
         [](const std::string& name, bool quiet) {

@@ -113,19 +113,26 @@ def evaluate(scene, tree, rays=("primary", "diffuse"), width=256, threads=0, emb
     quiet: no warnings about rays that disagree with the reference on stderr (the
     result still counts them). Returns an Evaluation."""
     if not isinstance(rays, str):
-        try:
-            rays = [_text(r, "rays[]") for r in rays]
-        except TypeError as e:
-            if not hasattr(rays, "__iter__"):
-                raise TypeError(f"rays: expected a list of ray set names or comma-separated text, got "
-                                f"{type(rays).__name__}") from None
-            raise e
-    result, counts = _bvhlab.evaluate(_scene(scene), _tree(tree), rays, width, threads, _flag(embree_native, "embree_native"),
-                                      _flag(epo, "epo"),
-                                      exact_rays, _text(camera, "camera"), _text(layout, "layout", True),
+        if not hasattr(rays, "__iter__"):
+            raise TypeError(f"rays: expected a list of ray set names or comma-separated text, got {type(rays).__name__}")
+        rays = [_text(r, "rays[]") for r in rays]
+    result, counts = _bvhlab.evaluate(_scene(scene), _tree(tree), rays, width, threads,
+                                      _flag(embree_native, "embree_native"), _flag(epo, "epo"), exact_rays,
+                                      _text(camera, "camera"), _text(layout, "layout", True),
                                       _text(kernel, "kernel"), ct, ci, os.fspath(debug_out),
                                       "" if heatmap_dir is None else os.fspath(heatmap_dir), _flag(quiet, "quiet"))
     return Evaluation(result, counts)
+
+
+def _wide(self, layout=None, threads=0):
+    """The tree in a wide layout (bvh4, bvh8[:...], embree4, embree8[:...]; None: the tree's
+    own layout), as evaluate() traverses it: a WideTree with .nodes, .refs, .width, .pack
+    and .stats (docs/python.md)."""
+    return self._wide(_text(layout, "layout", True), threads)
+
+
+_wide.__name__, _wide.__qualname__ = "wide", "Tree.wide"
+Tree.wide = _wide
 
 
 def builders():
