@@ -79,15 +79,21 @@ bvhlab_folder_library(bvhlab_metrics metrics bvhlab_core TBB::tbb CGAL::CGAL)
 # CGAL: exact verification of closest hits (traversal/exact.cpp).
 bvhlab_folder_library(bvhlab_traversal traversal bvhlab_core TBB::tbb embree CGAL::CGAL)
 bvhlab_folder_library(bvhlab_builders builders bvhlab_core bvhlab_metrics TBB::tbb embree)
+# The floors above the algorithms, each using only those below it (docs/library.md):
+# measure/ (scene -> build -> layout -> evaluate -> result JSON, CSV, heatmaps), then
+# experiments/ (sweeps) and tools/ (advise, stress), then cli/ (the bvhlab command).
 # Builders register themselves through static initializers; WHOLE_ARCHIVE keeps every
-# one of them in whatever links the experiments library.
-bvhlab_folder_library(bvhlab_experiments experiments bvhlab_core bvhlab_datasets
+# one of them in whatever links the measuring library.
+bvhlab_folder_library(bvhlab_measure measure bvhlab_core bvhlab_datasets
                       "$<LINK_LIBRARY:WHOLE_ARCHIVE,bvhlab_builders>" bvhlab_metrics
                       bvhlab_traversal nlohmann_json::nlohmann_json CLI11::CLI11)
-add_dependencies(bvhlab_experiments bvhlab_git_commit)  # core/git_commit.hpp before its includers
+add_dependencies(bvhlab_measure bvhlab_git_commit)  # core/git_commit.hpp before its includers
+bvhlab_folder_library(bvhlab_experiments experiments bvhlab_measure)
+bvhlab_folder_library(bvhlab_tools tools bvhlab_measure)
+bvhlab_folder_library(bvhlab_cli cli bvhlab_experiments bvhlab_tools CLI11::CLI11)
 
-add_executable(bvhlab experiments/main.cpp)
-target_link_libraries(bvhlab PRIVATE bvhlab_experiments)
+add_executable(bvhlab cli/main.cpp)
+target_link_libraries(bvhlab PRIVATE bvhlab_cli)
 install(TARGETS bvhlab RUNTIME DESTINATION bin)
 
 # An ASan-instrumented extension cannot load into an uninstrumented python: the module

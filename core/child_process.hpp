@@ -1,6 +1,6 @@
 // Running a piece of work in a forked child under a deadline, for work that may crash
 // or hang in code bvhlab does not own: OpenMesh's readers (datasets/) and the stress
-// cases (experiments/stress.cpp). The child writes its answer to a pipe; the parent
+// cases (tools/stress.cpp). The child writes its answer to a pipe; the parent
 // reads until the child closes it or the deadline passes, then kills it if need be.
 #pragma once
 

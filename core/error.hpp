@@ -27,6 +27,13 @@ struct InternalError : std::logic_error {
   using std::logic_error::logic_error;
 };
 
+// A finished run failed one of its own checks (an invalid tree, a nondeterministic
+// build, traversal that disagrees with the reference): the input was fine, the result
+// is not. The CLI exits 1; Python raises RuntimeError.
+struct RunFailed : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
 namespace detail {
 template <class A, class B>
 [[noreturn]] void check_failed(const char* expr, const A& a, const B& b, const char* file, int line) {

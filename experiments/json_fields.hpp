@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "experiments/report.hpp"
+#include "measure/report.hpp"
 
 namespace bvhlab {
 

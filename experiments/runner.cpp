@@ -21,10 +21,10 @@
 #include "core/error.hpp"
 #include "core/tree_io.hpp"
 #include "datasets/scenes.hpp"
-#include "experiments/commands.hpp"
-#include "experiments/heatmap.hpp"
-#include "experiments/results_csv.hpp"
-#include "experiments/summary.hpp"
+#include "measure/measure.hpp"
+#include "measure/heatmap.hpp"
+#include "measure/results_csv.hpp"
+#include "measure/summary.hpp"
 
 namespace bvhlab {
 namespace fs = std::filesystem;

@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "experiments/report.hpp"
+#include "measure/report.hpp"
 
 namespace bvhlab {
 
@@ -24,7 +24,7 @@ struct RunConfig {
   bool embree_native = false;
   std::string refit_to;  // animation frames: the frame this run refits to
   std::string layout = "bvh2";  // what the rays traverse, as the experiment file spells it
-  bool heatmaps = false;  // the primary rays' heatmaps into OUT/heatmaps (experiments/heatmap.hpp)
+  bool heatmaps = false;  // the primary rays' heatmaps into OUT/heatmaps (measure/heatmap.hpp)
   size_t group = 0;  // configurations differing only in layout share it (one build)
 
   Json key() const;            // the identity written into each run file

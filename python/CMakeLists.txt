@@ -14,8 +14,8 @@ find_package(pybind11 CONFIG REQUIRED)   # Debian's pybind11-dev
 set(_pkg ${CMAKE_BINARY_DIR}/python/bvhlab)
 # NO_EXTRAS: no LTO pass over a link of every bvhlab library (minutes on 2 cores).
 pybind11_add_module(_bvhlab NO_EXTRAS module.cpp)
-# bvhlab_experiments links the builders whole-archive, so their registrations come along.
-target_link_libraries(_bvhlab PRIVATE bvhlab_experiments)
+# bvhlab_measure links the builders whole-archive, so their registrations come along.
+target_link_libraries(_bvhlab PRIVATE bvhlab_measure)
 set_target_properties(_bvhlab PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${_pkg})
 # The static libraries' symbols stay inside the module: nothing else loaded into the
 # interpreter can bind to them, nor they to another module's of the same name.

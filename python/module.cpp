@@ -23,12 +23,12 @@
 #include "core/tree.hpp"
 #include "core/tree_io.hpp"
 #include "datasets/scenes.hpp"
-#include "experiments/cli/common.hpp"
-#include "experiments/commands.hpp"
-#include "experiments/option_ranges.hpp"
-#include "experiments/report.hpp"
-#include "experiments/results_csv.hpp"
-#include "experiments/summary.hpp"
+#include "measure/output_paths.hpp"
+#include "measure/measure.hpp"
+#include "measure/option_ranges.hpp"
+#include "measure/report.hpp"
+#include "measure/results_csv.hpp"
+#include "measure/summary.hpp"
 #include "metrics/sah.hpp"
 #include "traversal/eval.hpp"
 #include "traversal/exact.hpp"
@@ -86,7 +86,7 @@ py::dtype node_dtype() {
 }
 
 // A numeric argument checked as the CLI checks the same option, with the same range and
-// CLI11's message (experiments/option_ranges.hpp). Taken as a Python object, not as a
+// CLI11's message (measure/option_ranges.hpp). Taken as a Python object, not as a
 // C++ unsigned or float: pybind11 would refuse -1 or 10**30 with a TypeError dumping the
 // signature, and take NaN or a negative ct. The value is read from the text the range
 // check read, so it is the value the CLI gets for the same digits.
@@ -303,8 +303,8 @@ py::tuple evaluate_tree(ScenePtr scene, const PyTree& tree, const py::object& ra
   const uint32_t exact_rays = checked(exact_rays_in, "exact_rays", kExactRaysRange);
   const std::optional<float> ct = checked_or_none(ct_in, "ct", kCtRange), ci = checked_or_none(ci_in, "ci", kCiRange);
   // As the CLI checks --debug-out and --heatmap: before any work.
-  cli::check_output_file(debug_out, "debug_out", false);
-  cli::check_output_dir(heatmap_dir, "heatmap_dir");
+  check_output_file(debug_out, "debug_out", false);
+  check_output_dir(heatmap_dir, "heatmap_dir");
   EvalSpec spec;
   spec.rays = ray_list(rays);
   if (!heatmap_dir.empty()) add_primary_rays(spec.rays);  // as `bvhlab eval --heatmap`

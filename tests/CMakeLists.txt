@@ -1,7 +1,7 @@
 include(Catch)
 file(GLOB _tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 add_executable(bvhlab_tests test_main.cpp ${_tests})
-target_link_libraries(bvhlab_tests PRIVATE bvhlab_experiments Catch2::Catch2)
+target_link_libraries(bvhlab_tests PRIVATE bvhlab_cli Catch2::Catch2)
 target_compile_definitions(bvhlab_tests PRIVATE BVHLAB_CORPUS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/corpus"
                            BVHLAB_BINARY="$<TARGET_FILE:bvhlab>")
 add_dependencies(bvhlab_tests bvhlab)
@@ -11,7 +11,7 @@ catch_discover_tests(bvhlab_tests PROPERTIES TIMEOUT 900)
 # docs/library.md's example program, built against the libraries as a user's would be
 # and run: it exits 1 if a tree it builds fails its checks.
 add_executable(bvhlab_library_example ${CMAKE_SOURCE_DIR}/docs/examples/build_and_measure.cpp)
-target_link_libraries(bvhlab_library_example PRIVATE bvhlab_experiments)
+target_link_libraries(bvhlab_library_example PRIVATE bvhlab_measure)
 add_test(NAME "docs/library.md example builds, checks and measures trees" COMMAND bvhlab_library_example cgal:bunny00)
 set_tests_properties("docs/library.md example builds, checks and measures trees" PROPERTIES TIMEOUT 300)
 

@@ -10,7 +10,7 @@
 
 #include "core/error.hpp"
 #include "core/executor.hpp"
-#include "experiments/results_csv.hpp"
+#include "measure/results_csv.hpp"
 #include "tests/cli_helpers.hpp"
 
 using namespace bvhlab::test;

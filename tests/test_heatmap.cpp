@@ -1,4 +1,4 @@
-// The heatmap files' own parts (experiments/heatmap.hpp); tests/check_heatmaps.py reads
+// The heatmap files' own parts (measure/heatmap.hpp); tests/check_heatmaps.py reads
 // whole heatmaps back with numpy.
 #include <catch2/catch.hpp>
 
@@ -9,8 +9,8 @@
 
 #include "core/error.hpp"
 #include "core/tree_io.hpp"
-#include "experiments/heatmap.hpp"
-#include "experiments/report.hpp"
+#include "measure/heatmap.hpp"
+#include "measure/report.hpp"
 #include "tests/cli_helpers.hpp"
 
 using namespace bvhlab;

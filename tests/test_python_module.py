@@ -401,7 +401,7 @@ def test_a_scene_without_included_triangles_has_no_rays(tmp_path):
 
 
 def file_safe(text):
-    """experiments/heatmap.hpp's rule for the parts of a heatmap's file name."""
+    """measure/heatmap.hpp's rule for the parts of a heatmap's file name."""
     return re.sub(r"[^A-Za-z0-9_-]", "_", text)
 
 

@@ -19,7 +19,7 @@
 #include "core/tree_io.hpp"
 #include "datasets/robustness.hpp"
 #include "datasets/scenes.hpp"
-#include "experiments/stress.hpp"
+#include "tools/stress.hpp"
 #include "tests/cli_helpers.hpp"
 #include "traversal/exact.hpp"
 #include "traversal/rays.hpp"

@@ -22,7 +22,7 @@
 #include "traversal/reference.hpp"
 #include "traversal/traverse.hpp"
 #include "cli_helpers.hpp"
-#include "experiments/report.hpp"
+#include "measure/report.hpp"
 #include "test_trees.hpp"
 
 using namespace bvhlab;

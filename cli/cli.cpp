@@ -1,0 +1,99 @@
+// The `bvhlab` command line (docs/cli.md). Each subcommand is a file of cli/
+// that declares its options and calls the library; this file parses, dispatches and
+// maps errors to exit codes (0 ok, 1 a run failed its own checks, 2 bad input or
+// usage), every error one line on stderr starting "bvhlab: error:".
+#include "cli/cli.hpp"
+
+#include <CLI/CLI.hpp>
+
+#include <algorithm>
+#include <iostream>
+
+#include "core/build_info.hpp"
+#include "core/error.hpp"
+#include "cli/common.hpp"
+#include "measure/measure.hpp"
+
+namespace bvhlab {
+namespace {
+
+// Levenshtein distance, for "did you mean" on a mistyped subcommand.
+size_t distance(const std::string& a, const std::string& b) {
+  std::vector<size_t> row(b.size() + 1);
+  for (size_t j = 0; j <= b.size(); ++j) row[j] = j;
+  for (size_t i = 1; i <= a.size(); ++i) {
+    size_t diag = row[0];
+    row[0] = i;
+    for (size_t j = 1; j <= b.size(); ++j) {
+      const size_t up = row[j];
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diag + (a[i - 1] == b[j - 1] ? 0 : 1)});
+      diag = up;
+    }
+  }
+  return row[b.size()];
+}
+
+// A first argument that is no subcommand: CLI11 would only say "A subcommand is required".
+void check_subcommand(const cli::Commands& cmds, int argc, char** argv) {
+  if (argc < 2 || argv[1][0] == '-') return;
+  const std::string given = argv[1];
+  std::string list, closest;
+  size_t best = 3;  // suggest only near misses
+  for (const cli::Command& c : cmds.all()) {
+    const std::string& name = c.app->get_name();
+    if (name == given) return;
+    list += (list.empty() ? "" : ", ") + name;
+    if (distance(given, name) < best) best = distance(given, name), closest = name;
+  }
+  throw InputError("unknown command '" + given + "'" + (closest.empty() ? "" : " (did you mean '" + closest + "'?)") +
+                   "; commands: " + list);
+}
+
+}  // namespace
+
+int cli_main(int argc, char** argv) {
+  CLI::App app{"bvhlab: build and judge bounding volume hierarchies for ray tracing"};
+  app.require_subcommand(1);
+  app.fallthrough(false);
+  app.set_version_flag("--version", std::string("bvhlab ") + build_info::kVersion + " (" + build_info::kGitCommit + ", " +
+                                        build_info::kBuildType + ")");
+  cli::Commands cmds(app);
+  for (auto add : {cli::add_builders, cli::add_scenes, cli::add_info, cli::add_check, cli::add_build, cli::add_eval,
+                   cli::add_export, cli::add_run, cli::add_merge, cli::add_plot, cli::add_summary, cli::add_stress,
+                   cli::add_advise})
+    add(cmds);
+  try {
+    check_subcommand(cmds, argc, argv);
+    try {
+      app.parse(argc, argv);
+    } catch (const CLI::Success& e) {
+      return app.exit(e);  // --help, --version
+    } catch (const CLI::ParseError& e) {
+      // CLI11's own message, as one line with the prefix of every other error.
+      std::string msg = e.what();
+      std::replace(msg.begin(), msg.end(), '\n', ' ');
+      const CLI::App* sub = app.get_subcommands().empty() ? nullptr : app.get_subcommands().back();
+      throw InputError(msg + " (bvhlab " + (sub ? sub->get_name() + " " : "") + "--help)");
+    }
+    for (const cli::Command& c : cmds.all())
+      if (c.app->parsed()) return c.run();
+  } catch (const InputError& e) {
+    std::cerr << "bvhlab: error: " << e.what() << "\n";
+    return 2;
+  } catch (const RunFailed& e) {
+    std::cerr << "bvhlab: run failed: " << e.what() << "\n";
+    return 1;
+  } catch (const OutOfMemory& e) {
+    std::cerr << "bvhlab: error: " << e.what() << "\n";
+    return 1;
+  } catch (const std::bad_alloc&) {
+    std::cerr << "bvhlab: error: out of memory in bvhlab " << (argc > 1 ? argv[1] : "") << " (outside a build stage)\n";
+    return 1;
+  } catch (const std::exception& e) {
+    std::cerr << "bvhlab: internal error: " << e.what() << "\n";
+    return 1;
+  }
+  return 2;
+}
+
+}  // namespace bvhlab

@@ -1,0 +1,460 @@
+#include "measure/measure.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <filesystem>
+#include <iomanip>
+#include <iostream>
+#include <sstream>
+#include <variant>
+
+#include "builders/builder.hpp"
+#include "builders/collapse_wide.hpp"
+#include "builders/embree.hpp"
+#include "core/stats.hpp"
+#include "core/error.hpp"
+#include "core/tree_io.hpp"
+#include "datasets/scenes.hpp"
+#include "measure/lod_report.hpp"
+#include "metrics/epo.hpp"
+#include "metrics/sah.hpp"
+#include "metrics/wide_stats.hpp"
+#include "traversal/eval.hpp"
+#include "traversal/exact.hpp"
+#include "traversal/rays.hpp"
+#include "traversal/traverse_wide.hpp"
+
+namespace bvhlab {
+namespace {
+
+Json time_stats(std::vector<double> ms) {
+  const MedianMinMax t = median_min_max(std::move(ms));
+  return Json{{"median", t.median}, {"min", t.min}, {"max", t.max}};
+}
+
+Json timing_json(const Timing& t) { return Json{{"median", t.median_ms}, {"min", t.min_ms}, {"max", t.max_ms}}; }
+
+Json optional_json(const std::optional<double>& x) { return x ? Json(*x) : Json(nullptr); }
+
+Json vec3_json(Vec3 v) { return Json::array({v.x, v.y, v.z}); }
+
+// Everything that decides the primary rays (traversal/rays.hpp has the formula).
+Json camera_json(const std::optional<Camera>& c) {
+  if (!c) return nullptr;
+  return Json{{"name", to_string(c->kind)},
+              {"eye", vec3_json(c->eye)},
+              {"look_at", vec3_json(c->look_at)},
+              {"forward", vec3_json(c->forward)},
+              {"right", vec3_json(c->right)},
+              {"up", vec3_json(c->up)},
+              {"fov_deg", Json::array({camera_fov_x_deg(*c), camera_fov_y_deg(*c)})},
+              {"image_plane",
+               {{"distance", 1.0},
+                {"center", Json::array({c->shift_x, c->shift_y})},
+                {"half_width", double(c->tan_half_fov_y) * double(c->aspect)},
+                {"half_height", c->tan_half_fov_y}}},
+              {"width", c->width},
+              {"height", c->height}};
+}
+
+Json embree_native_json(const EmbreeNativeEval& e, unsigned threads) {
+  Json j{{"quality", e.quality}, {"threads", threads}};
+  if (e.build.median_ms > 0.0) {
+    j["build_ms"] = e.build_ms;
+    j["build_time_ms"] = timing_json(e.build);
+  }
+  if (!e.rays.empty()) {
+    Json er = Json::object();
+    for (const EmbreeSetEval& s : e.rays)
+      er[s.name] = {{"count", s.count},
+                    {"refused", s.refused},
+                    {"partly_refused", s.partly_refused()},
+                    {"hits", s.hits},
+                    {"mrays_per_s", optional_json(s.mrays_per_s)},
+                    {"mrays_per_s_all_threads", optional_json(s.mrays_per_s_all_threads)},
+                    {"time_ms_single", timing_json(s.time_single)},
+                    {"time_ms_all_threads", timing_json(s.time_all_threads)}};
+    j["rays"] = std::move(er);
+  }
+  return j;
+}
+
+Json hit_json(const Hit& h) {
+  if (!h.hit()) return nullptr;
+  return Json{{"tri", h.tri}, {"t", h.t}, {"u", h.u}, {"v", h.v}};
+}
+
+}  // namespace
+
+namespace {
+
+Json ray_set_json(const RaySetEval& s, const EvalResult& r) {
+  Json j = {{"count", s.count},
+            {"query", s.query == Query::ClosestHit ? "closest" : "any"},
+            {"node_tests", {{"mean", s.node_tests.mean}, {"p99", s.node_tests.p99}, {"max", s.node_tests.max}}},
+            {"tri_tests", {{"mean", s.tri_tests.mean}, {"p99", s.tri_tests.p99}, {"max", s.tri_tests.max}}},
+            {"node_visits", {{"mean", s.node_visits.mean}, {"p99", s.node_visits.p99}, {"max", s.node_visits.max}}},
+            {"kernel", s.kernel},
+            {"hits", s.hits},
+            {"hit_fraction", optional_json(s.hit_fraction)},
+            {"agree_with_reference", s.agree_with_reference},
+            {"ties", s.ties},
+            {"reference", s.reference_kind},
+            {"reference_refused", s.reference_refused},
+            {"disagreements", s.disagreements.size()},
+            {"time_ms", s.time_ms},
+            {"time_ms_single", timing_json(s.time_single)},
+            {"time_ms_all_threads", timing_json(s.time_all_threads)},
+            {"mrays_per_s", s.mrays_per_s},
+            {"mrays_per_s_all_threads", s.mrays_per_s_all_threads}};
+  if (ray_set_uses_camera(s.name)) j["camera"] = camera_json(r.camera);
+  if (s.name == "shadow" || s.name == "diffuse" || s.name == "ao") j["seeds_refused"] = s.seeds_refused;
+  return j;
+}
+
+// Exact verification (traversal/exact.hpp) of a few sampled rays per set: the rays
+// evaluate() traced, the sampled ones traced again through the tree. A disagreement
+// here can be a float rounding (two triangles within an ulp of each other), so it is
+// reported, not a failed run. Returns the disagreements found.
+size_t add_exact(Json& rays, Json& debug, const Scene& scene, const Tree& tree, const EvalResult& r, uint32_t sample) {
+  size_t wrong = 0;
+  for (const RaySet& s : r.sets) {
+    const ExactAgreement ea = verify_exact(scene, tree, s.rays, s.query, sample);
+    rays[s.name]["agree_with_exact"] = ea.fraction;
+    rays[s.name]["exact"] = {{"rays", ea.rays}, {"agreeing", ea.agreeing}, {"ties", ea.ties},
+                             {"starts_on_surface", ea.starts_on_surface},
+                             {"sample", "evenly strided: ray floor(i * count / rays), i = 0..rays-1"}};
+    Json list = Json::array();
+    for (const ExactDisagreement& d : ea.disagreements)
+      list.push_back({{"ray", d.ray}, {"ours", hit_json(d.ours)}, {"exact_tri", d.exact == kNoHit ? Json(nullptr) : Json(d.exact)},
+                      {"starts_on_surface", d.starts_on_surface}});
+    debug[s.name + ".exact"] = std::move(list);
+    wrong += ea.disagreements.size();
+  }
+  return wrong;
+}
+
+// docs/results-schema.md: embree_native {build_ms, quality, rays.<set>}; the first is
+// MEDIUM, further qualities follow under "other". Where measure() timed the native
+// builds already, only the rays are added.
+void add_embree_native(Json& j, const EvalResult& r) {
+  if (r.embree_native.empty()) return;
+  if (j.contains("embree_native")) {
+    j["embree_native"]["rays"] = embree_native_json(r.embree_native[0], r.threads)["rays"];
+    return;
+  }
+  j["embree_native"] = embree_native_json(r.embree_native[0], r.threads);
+  Json other = Json::array();
+  for (size_t k = 1; k < r.embree_native.size(); ++k) other.push_back(embree_native_json(r.embree_native[k], r.threads));
+  if (!other.empty()) j["embree_native"]["other"] = std::move(other);
+}
+
+// embree4 / embree8: Embree builds its own wide tree of the scene (timed as the collapse).
+AnyWideTree embree_wide(const Scene& scene, const LayoutConfig& lc, Executor& exec) {
+  EmbreeConfig cfg;
+  cfg.quality = lc.quality;
+  cfg.common.max_leaf_size = lc.max_leaf_size;
+  cfg.common.ct = lc.ct;
+  cfg.common.ci = lc.ci;
+  const BuildInput in = make_build_input(scene);
+  if (lc.width == 4) return build_embree_wide<4>(in, cfg, exec);
+  return build_embree_wide<8>(in, cfg, exec);
+}
+
+Json layout_json(const Layout& l, const LayoutStats& st, double collapse_ms) {
+  Json j = {{"name", l.name},
+            {"width", st.width},
+            {"collapse", l.config.width == 2 ? "none" : to_string(l.config.collapse)},
+            {"config", l.resolved},
+            {"nodes", st.nodes},
+            {"leaves", st.leaves},
+            {"fill_rate", st.fill_rate},
+            {"memory_bytes", st.memory_bytes},
+            {"sah", {{"cost", st.sah.cost}, {"ct", st.sah.ct}, {"ci", st.sah.ci}, {"normalization", "root_area"}}},
+            {"collapse_ms", collapse_ms}};
+  return j;
+}
+
+// The tracer of a wide layout (null for bvh2) and the result's `layout` block.
+struct LayoutTracer {
+  std::variant<std::monostate, WideTree<4>, WideTree<8>> tree;
+  std::unique_ptr<RayTracer> tracer;
+};
+
+LayoutTracer make_layout(Json& j, const Scene& scene, const Tree& tree, const EvalSpec& spec, unsigned threads, float ct,
+                         float ci) {
+  const Layout l = Layout::parse(spec.layout);
+  LayoutTracer out;
+  if (l.config.width == 2) {
+    if (!spec.kernel.empty() && spec.kernel != "auto" && spec.kernel != "scalar")
+      throw InputError("kernel '" + spec.kernel + "': layout bvh2 has the scalar kernel only");
+    j["layout"] = layout_json(l, binary_layout_stats(tree, ct, ci), 0.0);
+    return out;
+  }
+  const Kernel k = pick_kernel(int(l.config.width), spec.kernel);
+  Executor exec(threads);
+  const auto t0 = std::chrono::steady_clock::now();
+  AnyWideTree wide = wide_layout_tree(scene, tree, l, exec);
+  const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  j["layout"] = wide_layout_json(l, wide, ct, ci, ms);
+  std::visit(
+      [&](auto& w) {
+        constexpr int W = std::decay_t<decltype(w)>::kWidth;
+        auto& kept = out.tree.template emplace<WideTree<W>>(std::move(w));
+        out.tracer = std::make_unique<WideTraverser<W>>(kept, scene, k);
+      },
+      wide);
+  return out;
+}
+
+}  // namespace
+
+AnyWideTree wide_layout_tree(const Scene& scene, const Tree& tree, const Layout& l, Executor& exec) {
+  if (l.config.width != 4 && l.config.width != 8)
+    throw InputError("layout " + l.name + ": the binary tree itself, not a wide layout (bvh4, bvh8, embree4, embree8)");
+  return l.config.collapse == Collapse::Embree ? embree_wide(scene, l.config, exec) : collapse_any(tree, l.config, exec);
+}
+
+Json wide_layout_json(const Layout& l, const AnyWideTree& wide, float ct, float ci, double collapse_ms) {
+  return std::visit([&](const auto& w) { return layout_json(l, wide_stats(w, ct, ci), collapse_ms); }, wide);
+}
+
+void add_evaluation(Json& j, const Scene& scene, const Tree& tree, const EvalSpec& spec, unsigned threads, float ct,
+                    float ci, EvalResult* kept) {
+  if (spec.epo) {
+    Executor exec(threads);
+    const auto t0 = std::chrono::steady_clock::now();
+    const EpoResult e = exec.run([&] { return epo_cost(tree, scene, ct, ci); });
+    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    j["epo"] = {{"cost", e.cost}, {"inner", e.inner}, {"leaf", e.leaf}, {"ct", e.ct}, {"ci", e.ci}, {"time_ms", ms}};
+  }
+  if (spec.rays.empty()) {
+    if (spec.layout != "bvh2") make_layout(j, scene, tree, spec, threads, ct, ci);  // the layout block alone
+    return;
+  }
+  // Before the rays: a heatmap that would replace another source's costs no tracing.
+  if (!spec.heatmap.dir.empty())
+    check_heatmap_source(spec.heatmap,
+                         {scene.name, hash_hex(scene_hash(scene)), j.at("pipeline").get<std::string>(), spec.heatmap.tree,
+                          spec.layout, to_string(spec.camera), spec.width, spec.width});
+  const LayoutTracer lt = make_layout(j, scene, tree, spec, threads, ct, ci);
+  EvalOptions eo;
+  eo.rays.width = eo.rays.height = spec.width;
+  eo.rays.camera = spec.camera;
+  eo.threads = threads;
+  eo.embree_native = spec.embree_native;
+  if (j.contains("embree_native")) eo.embree_build_runs = 0;  // measure() timed them
+  eo.keep_counts = !spec.heatmap.dir.empty() || kept != nullptr;
+  EvalResult r = evaluate(scene, tree, spec.rays, eo, lt.tracer.get());
+
+  Json rays = Json::object(), debug = Json::object();
+  size_t disagreeing = 0, disagreeing_exact = 0;
+  for (const RaySetEval& s : r.rays) {
+    rays[s.name] = ray_set_json(s, r);
+    // Brute force uses our own intersection test, so any difference is a traversal bug;
+    // Embree's robust mode computes t differently and can differ past the 1e-5 tolerance
+    // on grazing triangles: reported, but not a failed run.
+    if (s.reference_kind == "brute_force") disagreeing_exact += s.disagreements.size();
+    disagreeing += s.disagreements.size();
+    Json list = Json::array();
+    for (const Disagreement& d : s.disagreements)
+      list.push_back({{"ray", d.ray}, {"ours", hit_json(d.ours)}, {"reference", hit_json(d.reference)}});
+    debug[s.name] = std::move(list);
+  }
+  const std::string listed = spec.debug_out.empty() ? " (list them with --debug-out FILE)" : " (listed in " + spec.debug_out + ")";
+  if (spec.exact_rays > 0 && !r.rays.empty())
+    if (const size_t wrong = add_exact(rays, debug, scene, tree, r, spec.exact_rays); wrong && !spec.quiet)
+      std::cerr << "bvhlab: warning: " << wrong << " sampled ray(s) disagree with the exact (CGAL) closest hit on "
+                << scene.name << listed << "\n";
+  j["rays"] = std::move(rays);
+  add_embree_native(j, r);
+  if (!spec.heatmap.dir.empty()) {
+    const auto p = std::find_if(r.rays.begin(), r.rays.end(), [](const RaySetEval& s) { return s.name == "primary"; });
+    if (p == r.rays.end()) throw InternalError("add_evaluation: heatmaps asked without the primary rays");
+    write_heatmaps(spec.heatmap, j, spec.layout, p->counters);
+  }
+  if (!spec.debug_out.empty()) write_json(spec.debug_out, Json{{"scene", scene.name}, {"disagreements", debug}});
+  if (disagreeing_exact) j["valid_hits"] = false;
+  if (disagreeing && !spec.quiet)
+    std::cerr << "bvhlab: warning: " << disagreeing << " ray(s) disagree with the reference on " << scene.name << listed
+              << "\n";
+  if (kept) *kept = std::move(r);
+}
+
+std::vector<std::string> split_list(const std::string& s) {
+  std::vector<std::string> v;
+  std::stringstream ss(s);
+  std::string item;
+  while (std::getline(ss, item, ','))
+    if (!item.empty()) v.push_back(item);
+  return v;
+}
+
+void add_tree_metrics(Json& j, const Scene&, const Tree& tree, float ct, float ci) {
+  const SahResult sah = sah_cost(tree, ct, ci);
+  j["tree"] = tree_json(tree);
+  j["sah"] = {{"cost", sah.cost}, {"ct", sah.ct}, {"ci", sah.ci}, {"normalization", "root_area"}};
+}
+
+Json embree_native_builds(const Scene& scene, unsigned threads, unsigned runs) {
+  Executor exec(threads);
+  Json j = embree_native_json(embree_native_build(scene, EmbreeQuality::Medium, exec, runs), exec.threads());
+  j["build_runs"] = std::max(1u, runs);
+  Json high = embree_native_json(embree_native_build(scene, EmbreeQuality::High, exec, runs), exec.threads());
+  high["build_runs"] = std::max(1u, runs);
+  j["other"] = Json::array({std::move(high)});
+  return j;
+}
+
+namespace {
+
+// The timings of a pipeline's runs: whole runs, each stage, and the parts a stage timed
+// itself (in the order it first reported them).
+struct BuildTimes {
+  std::vector<double> total;
+  std::vector<std::vector<double>> stages;                                        // [stage][run]
+  std::vector<std::vector<std::pair<std::string, std::vector<double>>>> parts;  // [stage][part][run]
+
+  void add(double ms, const std::vector<StageTime>& st) {
+    total.push_back(ms);
+    stages.resize(st.size());
+    parts.resize(st.size());
+    for (size_t k = 0; k < st.size(); ++k) {
+      stages[k].push_back(st[k].ms);
+      for (const auto& [name, part_ms] : st[k].parts) {
+        auto it = std::find_if(parts[k].begin(), parts[k].end(), [&](const auto& p) { return p.first == name; });
+        if (it == parts[k].end()) it = parts[k].insert(parts[k].end(), {name, {}});
+        it->second.push_back(part_ms);
+      }
+    }
+  }
+
+  // build.stages, and build.embree_call_ms where the builder timed Embree's call: what
+  // choosing Embree costs a user, who then traces Embree's nodes and never needs our
+  // conversion. Per stage, so that a pass can be judged apart from its builder.
+  void write(Json& build, const std::vector<std::string>& names) const {
+    Json out = Json::array();
+    for (size_t k = 0; k < names.size() && k < stages.size(); ++k) {
+      Json st{{"stage", names[k]}, {"time_ms", time_stats(stages[k])}};
+      if (!parts[k].empty()) {
+        st["parts"] = Json::object();
+        for (const auto& [name, ms] : parts[k]) st["parts"][name] = time_stats(ms);
+      }
+      if (k == 0 && st.contains("parts") && st["parts"].contains(kEmbreeCallPart))
+        build["embree_call_ms"] = st["parts"][kEmbreeCallPart];
+      out.push_back(std::move(st));
+    }
+    build["stages"] = out;
+  }
+};
+
+}  // namespace
+
+Measured measure(const MeasureSpec& spec, const Scene& scene, const Scene* refit_to) {
+  const Pipeline pipeline = Pipeline::parse(spec.pipeline);
+  const bool refit = pipeline.needs_target_scene();
+  if (refit && !refit_to)
+    throw InputError(spec.pipeline_option + " " + spec.pipeline + ": the refit pass needs " + spec.refit_option +
+                     " (the scene to refit the tree to)");
+  if (!refit && refit_to)
+    throw InputError(spec.refit_option + " " + refit_to->name + " given, but the pipeline " + spec.pipeline +
+                     " has no refit pass");
+  const Scene& final_scene = refit ? *refit_to : scene;
+
+  Executor exec(spec.threads);
+  const BuildInput input = make_build_input(scene);
+
+  Measured m;
+  BuildTimes times;
+  const unsigned total = spec.runs > 1 ? spec.runs + 1 : 1;  // the first of several is a warm-up
+  const uint64_t hash = scene_hash(final_scene);
+  for (unsigned r = 0; r < total; ++r) {
+    const auto t0 = std::chrono::steady_clock::now();
+    std::vector<StageTime> st;
+    Tree t = pipeline.run(scene, input, exec, refit_to, &st);
+    if (total == 1 || r > 0)
+      times.add(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count(), st);
+    std::string b = encode_tree(t, final_scene.triangle_count(), hash);
+    if (r == 0) {
+      m.tree = std::move(t);
+      m.tree_bytes = std::move(b);
+    } else if (b != m.tree_bytes) {
+      throw RunFailed(spec.pipeline + " on " + scene.name + ": run " + std::to_string(r + 1) +
+                      " built a different tree than run 1 (nondeterministic builder)");
+    }
+  }
+  m.violations = check_tree(m.tree, final_scene, pipeline.common().max_leaf_size);
+  m.common = pipeline.common();
+
+  Json& j = m.result;
+  j["schema"] = kResultSchema;
+  j["tool"] = tool_json(exec);
+  j["scene"] = scene_json(final_scene);
+  if (auto lod = lod_json(final_scene, exec)) j["scene"]["lod"] = std::move(*lod);  // @lod=R scenes only
+  j["pipeline"] = spec.pipeline;
+  // A refit result is on the target scene; the tree was built on another one.
+  if (refit) j["refit"] = {{"built_on", scene.name}, {"built_on_hash", hash_hex(scene_hash(scene))}};
+  j["config"] = pipeline.resolved_config();
+  j["build"] = {{"time_ms", time_stats(times.total)},
+                {"runs", times.total.size()},
+                {"threads", exec.threads()},
+                {"memory_bytes", tree_memory_bytes(m.tree)},
+                {"peak_rss_bytes", peak_rss_bytes()}};
+  times.write(j["build"], pipeline.stage_names());
+  add_tree_metrics(j, final_scene, m.tree, pipeline.common().ct, pipeline.common().ci);
+  // Embree's production BVH (rtcCommitScene, the tree Embree itself traces) built on the
+  // same scene as many times, so its cost is on the same page as the builders'.
+  if (spec.eval.embree_native)
+    j["embree_native"] = spec.native_builds ? *spec.native_builds : embree_native_builds(final_scene, exec.threads(), spec.runs);
+  j["valid"] = m.violations.empty();
+  if (!m.violations.empty()) {
+    j["violations"] = m.violations;
+    return m;  // rays through an invalid tree would measure a bug
+  }
+  if (!spec.eval.rays.empty() || spec.eval.epo || spec.eval.layout != "bvh2") add_evaluation(j, final_scene, m.tree, spec.eval, exec.threads(), pipeline.common().ct, pipeline.common().ci);
+  j["build"]["peak_rss_bytes"] = peak_rss_bytes();
+  return m;
+}
+
+}  // namespace bvhlab
+
+namespace bvhlab {
+
+void EvalRun::throw_if_invalid(const std::string& what) const {
+  if (!violations.empty())
+    throw RunFailed(what + ": the tree violates " + std::to_string(violations.size()) +
+                    " invariant(s); not tracing rays through it");
+}
+
+void EvalRun::throw_if_hits_disagree(const std::string& scene) const {
+  if (result.value("valid_hits", true) == false) throw RunFailed(scene + ": traversal disagrees with the reference");
+}
+
+EvalRun eval_tree(const Scene& scene, const Tree& tree, const std::string& pipeline, const Json& tree_name,
+                  const EvalSpec& spec, unsigned threads, float ct, float ci, EvalResult* kept) {
+  EvalRun run;
+  run.violations = check_tree(tree, scene);
+  Executor exec(threads);
+  Json& j = run.result;
+  j["schema"] = kResultSchema;
+  j["tool"] = tool_json(exec);
+  j["scene"] = scene_json(scene);
+  if (auto lod = lod_json(scene, exec)) j["scene"]["lod"] = std::move(*lod);  // @lod=R scenes only
+  j["pipeline"] = pipeline;
+  j["config"] = Json{{"tree", tree_name}, {"ct", ct}, {"ci", ci}};
+  j["build"] = {{"time_ms", {{"median", 0.0}, {"min", 0.0}, {"max", 0.0}}},
+                {"runs", 0},
+                {"threads", exec.threads()},
+                {"memory_bytes", tree_memory_bytes(tree)}};
+  add_tree_metrics(j, scene, tree, ct, ci);
+  j["valid"] = run.violations.empty();
+  if (!run.violations.empty()) {
+    j["violations"] = run.violations;
+    return run;
+  }
+  add_evaluation(j, scene, tree, spec, exec.threads(), ct, ci, kept);
+  j["build"]["peak_rss_bytes"] = peak_rss_bytes();
+  return run;
+}
+
+}  // namespace bvhlab

@@ -1,0 +1,244 @@
+// `bvhlab summary` and the table `bvhlab run` prints: see summary.hpp.
+#include "measure/summary.hpp"
+
+#include <algorithm>
+#include <iomanip>
+#include <iostream>
+#include <map>
+#include <sstream>
+#include <tuple>
+#include <vector>
+
+#include "builders/builder.hpp"
+#include "core/error.hpp"
+#include "measure/results_csv.hpp"
+
+namespace bvhlab {
+namespace {
+
+// The baseline of every ratio in the table (the registry's, embree_medium).
+std::string baseline_name() {
+  const RegistryEntry* e = baseline_entry();
+  return e ? e->name : "";
+}
+
+std::string fixed(double v, int digits) {
+  std::ostringstream os;
+  os << std::fixed << std::setprecision(digits) << v;
+  return os.str();
+}
+
+std::string ms3(const Json& t) {
+  return fixed(t["median"].get<double>(), 1) + " [" + fixed(t["min"].get<double>(), 1) + "-" +
+         fixed(t["max"].get<double>(), 1) + "]";
+}
+
+using SceneKey = std::pair<std::string, unsigned>;  // scene name, threads
+
+SceneKey key_of(const Json& r) {
+  return {r["scene"].value("name", "?"), r.contains("build") ? r["build"].value("threads", 0u) : 0u};
+}
+
+// What a result's builder costs: an embree_* stage's call alone, else the whole build.
+double cost_ms(const Json& r) {
+  const Json& b = r["build"];
+  return b.contains("embree_call_ms") ? b["embree_call_ms"]["median"].get<double>() : b["time_ms"]["median"].get<double>();
+}
+
+// The layout a result's rays traversed: as its experiment file spells it, else from
+// its layout block; bvh2 where it traced nothing.
+std::string layout_of(const Json& r) {
+  if (r.contains("experiment") && r["experiment"].contains("layout")) return r["experiment"]["layout"].get<std::string>();
+  if (!r.contains("layout")) return "bvh2";
+  const Json& l = r["layout"];
+  const std::string name = l.value("name", "?");
+  return l.value("width", 2u) == 2 ? name : name + ":collapse=" + l.value("collapse", "?");
+}
+
+struct Row {
+  std::vector<std::string> cells;
+  std::vector<std::string> sub;  // indented lines under the row
+  bool error = false;            // a failed configuration: its message in the last cell
+};
+
+// The rows of a results list: the baseline of each scene and thread count found first,
+// then a row per result, the ray sets under it, Embree's native builds after the first
+// row of each scene.
+class Table {
+ public:
+  Table(const Json& results, bool markdown) : markdown_(markdown) {
+    for (const Json& r : results)
+      if (r.value("pipeline", "") == baseline_name() && r.contains("sah") && r["build"].contains("embree_call_ms"))
+        base_[key_of(r)] = &r;
+    head_ = {"scene", "pipeline", "thr", "build ms [min-max]", "Embree call ms", "t/EmbM", "SAH", "SAH/EmbM", ""};
+    std::vector<std::string> layouts;
+    for (const Json& r : results)
+      if (!r.contains("error") && std::find(layouts.begin(), layouts.end(), layout_of(r)) == layouts.end())
+        layouts.push_back(layout_of(r));
+    // One column more only where it tells rows apart: a sweep of one layout reads as before.
+    layouts_ = layouts.size() > 1;
+    if (layouts_) head_.insert(head_.begin() + 2, "layout");
+    if (markdown_) {  // a column per ray set, in first-seen order
+      head_.pop_back();
+      for (const Json& r : results)
+        if (r.contains("rays"))
+          for (const auto& [set, _] : r["rays"].items())
+            if (std::find(sets_.begin(), sets_.end(), set) == sets_.end()) sets_.push_back(set);
+      for (const auto& set : sets_) head_.push_back(set + " Mrays/s");
+    }
+    for (const Json& r : results) add(r);
+  }
+
+  void print(std::ostream& os) const { markdown_ ? print_markdown(os) : print_text(os); }
+
+  size_t text_cols() const { return layouts_ ? 3 : 2; }  // scene, pipeline (, layout): left-aligned
+
+ private:
+  const Json* baseline_of(const Json& r) const {
+    auto it = base_.find(key_of(r));
+    return it == base_.end() ? nullptr : it->second;
+  }
+
+  void add(const Json& r) {
+    const std::string scene = r["scene"].value("name", "?");
+    if (r.contains("error")) {
+      Row er{{scene, r.value("pipeline", "?"), "", "error: " + r["error"].get<std::string>()}, {}, true};
+      if (layouts_) er.cells.insert(er.cells.begin() + 2, "");
+      rows_.push_back(std::move(er));
+      return;
+    }
+    const Json* b = baseline_of(r);
+    const Json& build = r["build"];
+    Row row;
+    row.cells = {scene,
+                 r.value("pipeline", "?"),
+                 std::to_string(build.value("threads", 0u)),
+                 build.value("runs", 0u) ? ms3(build["time_ms"]) : "-",
+                 build.contains("embree_call_ms") ? ms3(build["embree_call_ms"]) : "",
+                 b && build.value("runs", 0u) ? fixed(cost_ms(r) / cost_ms(*b), 2) + "x" : "-",
+                 fixed(r["sah"]["cost"].get<double>(), 2),
+                 b ? fixed(r["sah"]["cost"].get<double>() / (*b)["sah"]["cost"].get<double>(), 3) : "-",
+                 r.value("valid", true) ? "" : "INVALID"};
+    if (layouts_) row.cells.insert(row.cells.begin() + 2, layout_of(r));
+    if (markdown_) {
+      if (!r.value("valid", true)) row.cells[1] += " (INVALID)";
+      row.cells.pop_back();
+      for (const auto& set : sets_)
+        row.cells.push_back(r.contains("rays") && r["rays"].contains(set) ? fixed(r["rays"][set]["mrays_per_s"].get<double>(), 2)
+                                                                         : "");
+    }
+    if (r.contains("rays"))
+      for (const auto& [set, rs] : r["rays"].items()) row.sub.push_back(ray_line(r, set, rs));
+    rows_.push_back(std::move(row));
+    add_native_rows(r, scene, b);
+  }
+
+  static std::string ray_line(const Json& r, const std::string& set, const Json& s) {
+    std::ostringstream line;
+    line << std::left << std::setw(8) << set << " nodes/ray " << fixed(s["node_tests"]["mean"].get<double>(), 1)
+         << "  tris/ray " << fixed(s["tri_tests"]["mean"].get<double>(), 1);
+    if (s.contains("node_visits")) line << "  visits/ray " << fixed(s["node_visits"]["mean"].get<double>(), 1);
+    if (s.contains("kernel")) line << "  kernel " << s["kernel"].get<std::string>();
+    line << "  Mrays/s "
+         << fixed(s["mrays_per_s"].get<double>(), 2) << " (1 thread), "
+         << fixed(s.value("mrays_per_s_all_threads", 0.0), 2) << " (all)";
+    if (r.contains("embree_native") && r["embree_native"].contains("rays") && r["embree_native"]["rays"].contains(set)) {
+      // null: Embree refused every ray of the set (coordinates beyond its range)
+      const Json& e = r["embree_native"]["rays"][set]["mrays_per_s"];
+      line << "  Embree native " << (e.is_null() ? "refused every ray" : fixed(e.get<double>(), 2));
+    }
+    return line.str();
+  }
+
+  // Embree's own scene builds, once per scene and thread count, after its first row.
+  void add_native_rows(const Json& r, const std::string& scene, const Json* b) {
+    if (!r.contains("embree_native") || native_done_[key_of(r)]) return;
+    std::vector<const Json*> all{&r["embree_native"]};
+    if (r["embree_native"].contains("other"))
+      for (const Json& o : r["embree_native"]["other"]) all.push_back(&o);
+    for (const Json* q : all) {
+      if (!q->contains("build_time_ms")) continue;
+      native_done_[key_of(r)] = true;
+      const double ms = (*q)["build_time_ms"]["median"].get<double>();
+      Row nr{{scene, "Embree native (rtcCommitScene, " + (*q)["quality"].get<std::string>() + ")",
+              std::to_string(q->value("threads", 0u)), ms3((*q)["build_time_ms"]), "",
+              b ? fixed(ms / cost_ms(*b), 2) + "x" : "-", "-", "-", ""},
+             {}};
+      if (layouts_) nr.cells.insert(nr.cells.begin() + 2, "");
+      nr.cells.resize(head_.size());
+      rows_.push_back(std::move(nr));
+    }
+  }
+
+  void print_markdown(std::ostream& os) const {
+    auto line = [&](const std::vector<std::string>& cells) {
+      os << "|";
+      for (const auto& c : cells) os << " " << c << " |";
+      os << "\n";
+    };
+    line(head_);
+    os << "|";
+    for (size_t c = 0; c < head_.size(); ++c) os << (c < text_cols() ? "---|" : "---:|");
+    os << "\n";
+    for (const Row& row : rows_) {
+      std::vector<std::string> cells = row.cells;
+      if (row.error) cells.resize(head_.size());
+      line(cells);
+    }
+    os << "\nt/EmbM: the builder's time over embree_medium's rtcBuildBVH call alone, same scene and threads "
+          "(embree_* rows: their call alone; bvhlab's conversion to its tree format is not Embree's cost).\n";
+  }
+
+  void print_text(std::ostream& os) const {
+    std::vector<size_t> width(head_.size(), 0);
+    for (size_t c = 0; c < head_.size(); ++c) width[c] = head_[c].size();
+    for (const Row& row : rows_)
+      for (size_t c = 0; c < row.cells.size() && c < width.size(); ++c)
+        if (!(row.error && c + 1 == row.cells.size())) width[c] = std::max(width[c], row.cells[c].size());
+    auto print_cells = [&](const std::vector<std::string>& cells) {
+      for (size_t c = 0; c < cells.size(); ++c) {
+        const bool last = c + 1 == cells.size();
+        if (c < text_cols()) os << std::left << std::setw(int(width[c])) << cells[c];
+        else if (!last) os << std::right << std::setw(int(width[c])) << cells[c];
+        else os << cells[c];
+        if (!last) os << "  ";
+      }
+      os << "\n";
+    };
+    print_cells(head_);
+    for (const Row& row : rows_) {
+      print_cells(row.cells);
+      for (const std::string& s : row.sub) os << std::string(width[0] + 2, ' ') << s << "\n";
+    }
+    os << "t/EmbM: what the builder costs over embree_medium's rtcBuildBVH call alone, same scene and threads\n"
+          "(an embree_* row counts its call alone: bvhlab's conversion to its tree format is not Embree's cost).\n";
+  }
+
+  bool markdown_;
+  bool layouts_ = false;
+  std::map<SceneKey, const Json*> base_;
+  std::vector<std::string> head_, sets_;
+  std::vector<Row> rows_;
+  std::map<SceneKey, bool> native_done_;
+};
+
+}  // namespace
+
+void print_summary(const Json& results, std::ostream& os, bool markdown) { Table(results, markdown).print(os); }
+
+Json results_of_file(const std::string& path) {
+  Json j = read_json_file(path);
+  if (j.is_object() && j.value("schema", "") == kResultsSchema) return std::move(j["results"]);
+  if (j.is_object() && j.value("schema", "") == kResultSchema) return Json::array({std::move(j)});
+  throw InputError(path + ": neither a " + std::string(kResultsSchema) + " file (bvhlab run) nor a " +
+                   std::string(kResultSchema) + " result (bvhlab build/eval --json)");
+}
+
+int cmd_summary(const std::string& path, SummaryFormat format) {
+  const Json results = results_of_file(path);
+  if (format == SummaryFormat::csv) std::cout << results_csv(results);
+  else print_summary(results, std::cout, format == SummaryFormat::markdown);
+  return 0;
+}
+
+}  // namespace bvhlab
