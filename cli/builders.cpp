@@ -19,26 +19,6 @@ void print_params(const std::vector<ParamInfo>& params) {
               << " range " << std::setw(16) << p.range_text() << " " << p.help << "\n";
 }
 
-// Beside "stages", not among them: a layout is no stage of a pipeline, and readers of
-// "stages" (plot.py) take every entry for one.
-Json layouts_json() {
-  Json all = Json::array();
-  for (const LayoutInfo& l : layout_infos()) {
-    Json params = Json::array();
-    for (const ParamInfo& p : l.params)
-      params.push_back({{"name", p.name}, {"type", p.type == ParamType::Integer ? "integer"
-                                                   : p.type == ParamType::Number ? "number"
-                                                                                 : "choice"},
-                        {"default", p.default_text}, {"range", p.range_text()}, {"help", p.help}});
-    all.push_back({{"name", l.name},
-                   {"kind", "layout"},
-                   {"width", Layout::parse(l.name).config.width},
-                   {"summary", l.summary},
-                   {"params", params}});
-  }
-  return all;
-}
-
 int print_builders(bool json) {
   if (json) {
     write_json("-", builders_json());
@@ -58,16 +38,6 @@ int print_builders(bool json) {
 }  // namespace
 
 }  // namespace bvhlab::cli
-
-namespace bvhlab {
-
-Json builders_json() {
-  Json j = Registry::instance().to_json();
-  j["layouts"] = cli::layouts_json();
-  return j;
-}
-
-}  // namespace bvhlab
 
 namespace bvhlab::cli {
 
