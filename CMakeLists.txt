@@ -92,6 +92,16 @@ bvhlab_folder_library(bvhlab_experiments experiments bvhlab_measure)
 bvhlab_folder_library(bvhlab_tools tools bvhlab_measure)
 bvhlab_folder_library(bvhlab_cli cli bvhlab_experiments bvhlab_tools CLI11::CLI11)
 
+# Under the sanitizers (the asan preset) the floors above the algorithms compile at -O0:
+# they parse options and write JSON, which costs seconds to compile and microseconds to
+# run, while the algorithms below them (core to traversal), where the tests spend their
+# time, stay at -O1 (docs/robustness.md, "The test budget").
+if(BVHLAB_SANITIZED)
+  foreach(_t bvhlab_measure bvhlab_experiments bvhlab_tools bvhlab_cli)
+    target_compile_options(${_t} PRIVATE -O0)
+  endforeach()
+endif()
+
 add_executable(bvhlab cli/main.cpp)
 target_link_libraries(bvhlab PRIVATE bvhlab_cli)
 install(TARGETS bvhlab RUNTIME DESTINATION bin)

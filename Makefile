@@ -1,5 +1,6 @@
 # The front door: `make run` and `make test` (README Quick start). Each installs what
 # is missing, configures with a CMake preset, builds and runs.
+SHELL  := /bin/bash
 PRESET ?= release
 BUILD  := build/$(PRESET)
 JOBS   ?= $(shell nproc)
@@ -29,8 +30,10 @@ run: build
 test:
 	@if [ "$(origin PRESET)" != file ] && [ "$(PRESET)" != release ]; then \
 	   echo "make test always runs the release and asan suites; one preset's suite: make check PRESET=$(PRESET)"; exit 2; fi
-	@$(MAKE) --no-print-directory PRESET=release check
-	@$(MAKE) --no-print-directory PRESET=asan check
+	@start=$$(date +%s); \
+	 $(MAKE) --no-print-directory PRESET=release check && \
+	 $(MAKE) --no-print-directory PRESET=asan check; rc=$$?; \
+	 bash scripts/test_report.sh $$start release=build/release/ctest.log asan=build/asan/ctest.log; exit $$rc
 
 # One preset's suite: `make check` (release), `make check PRESET=asan` (= make test-asan).
 # Each test has a 900 s limit (tests/CMakeLists.txt); dev (-O0) runs the full sizes
@@ -45,7 +48,7 @@ check: build
 	   echo "LeakSanitizer cannot run on this machine ($(BUILD)/lsan_probe.log): leak checks off"; \
 	   export ASAN_OPTIONS="$${ASAN_OPTIONS:+$$ASAN_OPTIONS:}detect_leaks=0"; \
 	 fi; \
-	 ctest --preset $(PRESET) -j $(JOBS)
+	 set -o pipefail; ctest --preset $(PRESET) -j $(JOBS) 2>&1 | tee $(BUILD)/ctest.log
 
 test-asan:
 	@$(MAKE) --no-print-directory PRESET=asan check

@@ -2,6 +2,13 @@ include(Catch)
 file(GLOB _tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 add_executable(bvhlab_tests test_main.cpp ${_tests})
 target_link_libraries(bvhlab_tests PRIVATE bvhlab_cli Catch2::Catch2)
+# Under the sanitizers the test files themselves compile at -O0, as the floors above the
+# algorithms do (CMakeLists.txt): the work they test runs in the libraries, instrumented
+# at -O1, while their own code (Catch2's expansions, loops over results) is slow to
+# compile and quick to run (docs/robustness.md, "The test budget").
+if(BVHLAB_SANITIZED)
+  set_source_files_properties(test_main.cpp ${_tests} PROPERTIES COMPILE_OPTIONS -O0)
+endif()
 target_compile_definitions(bvhlab_tests PRIVATE BVHLAB_CORPUS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/corpus"
                            BVHLAB_BINARY="$<TARGET_FILE:bvhlab>")
 add_dependencies(bvhlab_tests bvhlab)

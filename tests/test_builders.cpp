@@ -26,6 +26,7 @@
 #include "traversal/rays.hpp"
 #include "traversal/reference.hpp"
 #include "traversal/traverse.hpp"
+#include "test_trees.hpp"
 
 using namespace bvhlab;
 
@@ -207,13 +208,18 @@ TEST_CASE("every builder is deterministic across thread counts and runs", "[buil
     v.push_back(load_scene("cgal:bunny00", true));
     return v;
   }();
-  for (const auto& name : Registry::instance().builder_names()) {
+  const std::vector<unsigned> counts = test::kSanitized ? std::vector<unsigned>{2u, 8u} : std::vector<unsigned>{1u, 2u, 8u, 2u};
+  const std::vector<std::string> builders = Registry::instance().builder_names();
+  for (size_t b = 0; b < builders.size(); ++b) {
+    const std::string& name = builders[b];
     bool reference_differs = false;
-    for (const Scene& s : scenes) {
+    // Under the sanitizers builder b meets scene b mod 4 only (test_trees.hpp).
+    for (size_t k : test::sampled(std::vector<size_t>{0, 1, 2, 3}, b)) {
+      const Scene& s = scenes[k];
       INFO(name << " on " << s.name);
       const uint64_t h = scene_hash(s);
       const std::string one = encode_tree(build(name, s, 1), s.triangle_count(), h);
-      for (unsigned threads : {1u, 2u, 8u, 2u}) {
+      for (unsigned threads : counts) {
         INFO(threads << " threads");
         const bool same = encode_tree(build(name, s, threads), s.triangle_count(), h) == one;
         if (is_reference_builder(name)) reference_differs |= !same;
@@ -340,8 +346,12 @@ TEST_CASE("lbvh:split: valid and covering, within its budget, deterministic, sam
   for (const CorpusScene& c : robustness_corpus()) scenes.push_back(load_scene(c.scene, true));
   scenes.push_back(slivers(3000, 31));
   scenes.push_back(load_scene("cgal:bunny00", true));
-  for (const Scene& s : scenes) {
-    for (const std::string p : {"lbvh:split=0.3", "lbvh:split=1,collapse=none", "lbvh:split=0.3+treelet"}) {
+  const std::vector<std::string> split_pipelines = {"lbvh:split=0.3", "lbvh:split=1,collapse=none",
+                                                    "lbvh:split=0.3+treelet"};
+  for (size_t k = 0; k < scenes.size(); ++k) {
+    const Scene& s = scenes[k];
+    // Under the sanitizers scene k meets pipeline k mod 3 only (test_trees.hpp).
+    for (const std::string& p : test::sampled(split_pipelines, k)) {
       INFO(p << " on " << s.name << " (" << s.included_count() << " included triangles)");
       const Tree t = build(p, s, 2);
       const auto v = check_tree(t, s, max_leaf_of(p));
@@ -413,10 +423,13 @@ TEST_CASE("Embree's tree is converted in parallel to the bytes of the serial dep
       if (e > b) scenes.push_back(load_scene(list.substr(b, e - b), true));
     }
   }
-  for (const Scene& s : scenes) {
+  const std::vector<EmbreeQuality> qualities = {EmbreeQuality::Low, EmbreeQuality::Medium, EmbreeQuality::High};
+  for (size_t k = 0; k < scenes.size(); ++k) {
+    const Scene& s = scenes[k];
     const BuildInput in = make_build_input(s);
-    for (const EmbreeQuality q : {EmbreeQuality::Low, EmbreeQuality::Medium, EmbreeQuality::High}) {
-      for (unsigned threads : {1u, 2u}) {
+    // Under the sanitizers scene k meets quality k mod 3 and thread count k mod 2 only.
+    for (const EmbreeQuality q : test::sampled(qualities, k)) {
+      for (unsigned threads : test::sampled(std::vector<unsigned>{1u, 2u}, k)) {
         INFO(s.name << " embree_" << to_string(q) << " threads " << threads);
         Executor exec(threads);
         StageTime time;

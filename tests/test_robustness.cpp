@@ -25,6 +25,7 @@
 #include "traversal/rays.hpp"
 #include "traversal/traverse.hpp"
 #include "traversal/traverse_wide.hpp"
+#include "test_trees.hpp"
 
 using namespace bvhlab;
 using bvhlab::test::run_cmd;
@@ -423,9 +424,13 @@ TEST_CASE("every builder and pass of ours: identical tree bytes for 1, 2, 8 thre
   // Each pass after a Morton tree (lbvh) at every count, and after a top-down SAH tree
   // (binned_sah) at 1 and 8 threads only: reinsert after binned_sah alone took a minute
   // of five runs.
+  // Under the sanitizers, each pass after lbvh only, every pipeline at 8 threads only
+  // against 1 (test_trees.hpp's rule: a constant per builder and per pass); memory
+  // errors in the parallel paths are what they look for, and 8 threads split the work
+  // the most ways.
   for (const std::string& pass : Registry::instance().pass_names()) {
     pipelines.push_back("lbvh+" + pass);
-    pipelines.push_back("binned_sah+" + pass);
+    if (!test::kSanitized) pipelines.push_back("binned_sah+" + pass);
   }
   for (const std::string& p : pipelines) {
     const RegistryEntry& builder = *Registry::instance().find(split_stage(split_pipeline_stages(p)[0]).first);
@@ -435,7 +440,7 @@ TEST_CASE("every builder and pass of ours: identical tree bytes for 1, 2, 8 thre
     // against 1 thread once, at 8 threads (more tasks than cores, so the most ways the
     // work is split); test_builders.cpp repeats them at 1, 2 and 8 at smaller sizes.
     if (builder.reference) continue;
-    const bool once = builder.slow || p.rfind("binned_sah+", 0) == 0;
+    const bool once = builder.slow || p.rfind("binned_sah+", 0) == 0 || test::kSanitized;
     const std::vector<unsigned> counts = once ? std::vector<unsigned>{8u} : std::vector<unsigned>{1u, 2u, 8u, 2u, 8u};
     const auto t0 = std::chrono::steady_clock::now();
     INFO(p);

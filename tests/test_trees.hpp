@@ -134,6 +134,27 @@ inline RaySetOptions small_rays() {
   return opt;
 }
 
+// The sanitizer suite (the asan preset: instrumented code runs 3-7x slower, and CI's
+// time is the project's budget) samples the registry-wide cross products by one rule,
+// docs/robustness.md "Under the sanitizers": where a loop over one registry (builders,
+// passes, scenes) meets a second axis (scenes, qualities, thread counts, layouts), its
+// i-th entry meets only the second axis's entry i mod n. A new builder, pass or layout
+// then adds a constant number of cases there, never a product; the release run keeps
+// every pair.
+#ifdef BVHLAB_SANITIZED
+inline constexpr bool kSanitized = true;
+#else
+inline constexpr bool kSanitized = false;
+#endif
+
+// Entry i of a loop meets these entries of `axis`: all of them in the release run, only
+// axis[i mod n] under the sanitizers.
+template <class T>
+std::vector<T> sampled(const std::vector<T>& axis, size_t i) {
+  if (!kSanitized || axis.empty()) return axis;
+  return {axis[i % axis.size()]};
+}
+
 // Every registered builder, and every builder followed by each pass that keeps the
 // scene (a pass that moves the tree to another scene needs one): the loops over it check
 // a new stage by its registration alone. Under the sanitizers (3-7x slower) the passes
