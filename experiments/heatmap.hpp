@@ -2,7 +2,7 @@
 // tests, triangle tests and both together its one ray cost — the picture BVH papers
 // show to say where a tree is bad (Stich, Friedrich, Dietrich 2009, "Spatial Splits in
 // Bounding Volume Hierarchies", Fig. 1). docs/evaluation.md ("Heatmaps") documents the
-// files; experiments/plot.py draws them.
+// files; plot/plot.py draws them.
 //
 // Per (scene, tree, layout) and quantity, DIR/STEM.QUANTITY.{npy,json,png}, STEM =
 // SCENE.LABEL.LAYOUT with every character other than a letter, digit, '-' or '_' made
@@ -68,7 +68,7 @@ bool add_primary_rays(std::vector<std::string>& rays);
 
 // Writes the heatmaps of `counters` (the primary rays, in ray order) for the result `j`
 // (its scene, pipeline, layout, rays.primary.kernel and .camera) into spec.dir, then
-// draws their PNGs through experiments/plot.py. `layout` is the layout as the user
+// draws their PNGs through plot/plot.py. `layout` is the layout as the user
 // wrote it. Returns the sidecar paths. InputError when the counters do not fill the
 // camera's image (a scene with no included triangles has no primary rays) or the
 // script fails.

@@ -15,7 +15,7 @@ extern char** environ;
 namespace bvhlab {
 
 int run_plot_script(const std::vector<std::string>& script_args) {
-  std::string script = BVHLAB_SOURCE_DIR "/experiments/plot.py";
+  std::string script = BVHLAB_SOURCE_DIR "/plot/plot.py";
   if (const char* s = std::getenv("BVHLAB_PLOT_SCRIPT")) script = s;
   if (!std::filesystem::exists(script)) throw InputError(script + ": plot script not found (set BVHLAB_PLOT_SCRIPT)");
   std::string python = "/usr/bin/python3";

@@ -20,7 +20,7 @@ void print_params(const std::vector<ParamInfo>& params) {
 }
 
 // Beside "stages", not among them: a layout is no stage of a pipeline, and readers of
-// "stages" (plot.py) take every entry for one.
+// "stages" (plot/bvhlab_plot) take every entry for one.
 Json layouts_json() {
   Json all = Json::array();
   for (const LayoutInfo& l : layout_infos()) {

@@ -1,4 +1,4 @@
-// `bvhlab plot FILE... --out DIR`: charts through experiments/plot.py, of one or more
+// `bvhlab plot FILE... --out DIR`: charts through plot/plot.py, of one or more
 // results.json, build/eval --json results or advise --json files, charted together, and
 // of the heatmaps `bvhlab eval --heatmap` writes (side by side, and their differences).
 #include <unistd.h>
