@@ -52,6 +52,10 @@ Every chart skipped is printed with the reason. charts.json (bvhlab.charts/1) li
 each chart written with its panels: title, axis labels, scales, limits, ticks, the
 series and which carry error bars, and the point labels with their boxes in pixels.
 Build times: embree_* builders count their rtcBuildBVH call alone (build.embree_call_ms).
+Which builders are another library's (Embree's: drawn apart), which pass moves a tree
+to another scene (refit) and the order of the ray sets come from --registry FILE, the
+output of `bvhlab builders --json`, which `bvhlab plot` passes; no stage is told by its
+name (bvhlab_plot/results.py says what happens without it).
 Uses only Debian's matplotlib (python3-matplotlib).
 
 This file is the entry (`bvhlab plot` and `bvhlab eval --heatmap` start it, see

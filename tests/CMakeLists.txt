@@ -31,6 +31,13 @@ add_test(NAME "heatmaps of eval and plot read with numpy match the result means"
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_heatmaps.py $<TARGET_FILE:bvhlab>
                  ${CMAKE_CURRENT_BINARY_DIR}/scratch_heatmaps)
 set_tests_properties("heatmaps of eval and plot read with numpy match the result means" PROPERTIES TIMEOUT 300)
+# plot/plot.py takes the stages' properties and the ray sets' order from --registry
+# (bvhlab builders --json), no stage by its name; needs matplotlib for /usr/bin/python3.
+add_test(NAME "plot reads reference builders, refit passes and ray set order from the registry"
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_plot_registry.py $<TARGET_FILE:bvhlab>
+                 ${CMAKE_CURRENT_BINARY_DIR}/scratch_plot_registry)
+set_tests_properties("plot reads reference builders, refit passes and ray set order from the registry"
+                     PROPERTIES TIMEOUT 300)
 
 # The Python module (python/, docs/python.md) against the CLI, with pytest through
 # Debian's interpreter; not in the sanitized build, which has no module.

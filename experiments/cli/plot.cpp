@@ -8,7 +8,6 @@
 #include <filesystem>
 #include <memory>
 
-#include "builders/builder.hpp"
 #include "core/error.hpp"
 #include "experiments/cli/common.hpp"
 #include "experiments/commands.hpp"
@@ -29,11 +28,12 @@ int plot(const std::vector<std::string>& inputs, const std::string& out_dir, con
   if (o.diff_range > 0 && o.diff.empty()) throw InputError("--diff-range: applies to --diff A,B, which is not given");
   for (const std::string& in : inputs)
     if (!fs::exists(in)) throw InputError(in + ": no such file");
-  // The stages' properties, from the one registry, so the script tests no names.
+  // What `bvhlab builders --json` writes (the stages' properties, from the one
+  // registry, and all it lists beside them), so the script tests no names.
   char registry[] = "/tmp/bvhlab-registry-XXXXXX";
   const int fd = ::mkstemp(registry);
   if (fd < 0) throw InputError(std::string("cannot create a temporary file: ") + std::strerror(errno));
-  const std::string text = Registry::instance().to_json().dump();
+  const std::string text = builders_json().dump();
   const bool written = ::write(fd, text.data(), text.size()) == ssize_t(text.size());
   ::close(fd);
   struct Remove {

@@ -4,6 +4,8 @@ detail, layout widths, and which build pays off (advice). Each chart_* takes the
 results and the Output, and draws its chart where the results hold its data, else
 says why it skipped it.
 
+Builders of another library (Embree's, the registry's `reference`) are drawn apart
+(red squares, dashed advice lines): results.is_reference.
 Imports matplotlib: import it after common.import_matplotlib().
 """
 import json
@@ -17,15 +19,22 @@ from .common import fail, group_by, listed, safe, threads_text
 from .figures import DPI, auto_log, colours, finish_layout, log_axis, panel_grid
 from .inputs import machine_of
 from .labels import label_points
-from .results import (REGISTRY, builder_of, cost_ms, cost_range, is_animation, is_embree, layout_width, measured,
-                      mrays, mrays_spread, passes_of, ray_sets, ray_stats, same_without_refit, spread, stage_ms,
-                      target_stage_re, tests_per_ray, without_refit)
+from .results import (builder_of, builder_of_pipeline, cost_ms, cost_range, is_animation, is_reference,
+                      is_reference_builder, layout_width, measured, mrays, mrays_spread, passes_of, ray_sets, ray_stats,
+                      same_without_refit, spread, stage_ms, target_passes, target_stage_re, tests_per_ray,
+                      without_refit)
 
+# What an Embree build's time is: embree_call_ms, the library's own call.
 EMBREE_NOTE = "embree_*: the rtcBuildBVH call alone"
 TIME_LABEL = f"build time, median (ms; {EMBREE_NOTE})"
 TIME_AXIS = "build time, median (ms)"  # beside EMBREE_NOTE in the title
-EMBREE_STYLE = dict(marker="s", color="tab:red")
+REFERENCE_STYLE = dict(marker="s", color="tab:red")
 OURS_STYLE = dict(marker="o", color="tab:blue")
+
+
+def marker_of(r):
+    """A reference builder's points are squares, ours circles."""
+    return "s" if is_reference(r) else "o"
 
 
 def pareto(points):
@@ -45,12 +54,12 @@ def sah_label(r):
 
 
 def draw_points(ax, rs, fy):
-    """Build time (x, min-max bars) against fy per result; Embree's builders apart.
-    Returns [(x, y, label)] for the point labels."""
+    """Build time (x, min-max bars) against fy per result; the reference builders
+    (Embree's) apart. Returns [(x, y, label)] for the point labels."""
     items = []
-    for emb, style, label in ((False, OURS_STYLE, "bvhlab builders"), (True, EMBREE_STYLE, "Embree rtcBuildBVH")):
+    for ref, style, label in ((False, OURS_STYLE, "bvhlab builders"), (True, REFERENCE_STYLE, "Embree rtcBuildBVH")):
         pts = [(cost_ms(r), fy(r), spread(cost_range(r)), r["pipeline"]) for r in rs
-               if is_embree(r) == emb and fy(r) is not None and cost_ms(r) > 0]
+               if is_reference(r) == ref and fy(r) is not None and cost_ms(r) > 0]
         if not pts:
             continue
         ax.errorbar([p[0] for p in pts], [p[1] for p in pts],
@@ -287,7 +296,7 @@ def draw_sizes(ax_time, ax_rate, families, colour):
             if len(pts) < 2:
                 continue
             label = p + (f" ({base})" if len(families) > 1 else "") + f", {threads_text(max_t)}"
-            style = dict(marker="s" if is_embree(prs[0]) else "o", ms=4, lw=1, label=label, color=colour[p],
+            style = dict(marker=marker_of(prs[0]), ms=4, lw=1, label=label, color=colour[p],
                          ls=["-", "--", ":", "-."][k % 4])
             ax_time.errorbar([a for a, _, _ in pts], [b for _, b, _ in pts],
                              yerr=[[e[0] for _, _, e in pts], [e[1] for _, _, e in pts]], capsize=2, **style)
@@ -307,7 +316,7 @@ def draw_threads(ax, series, colour):
         pts = sorted((r["build"]["threads"], cost_ms(r), spread(cost_range(r))) for r in rs)
         ax.errorbar([a for a, _, _ in pts], [b for _, b, _ in pts],
                     yerr=[[e[0] for _, _, e in pts], [e[1] for _, _, e in pts]], color=colour[p],
-                    marker="s" if is_embree(rs[0]) else "o", ms=4, lw=1, capsize=2, label=f"{p} ({scene})")
+                    marker=marker_of(rs[0]), ms=4, lw=1, capsize=2, label=f"{p} ({scene})")
     counts = sorted({r["build"]["threads"] for _, rs in series.values() for r in rs})
     ax.set_xticks(counts, [str(c) for c in counts])
     ax.set(xlabel="threads", ylabel=TIME_AXIS, title="build time vs threads (largest scene each ran on)")
@@ -347,7 +356,7 @@ def refit_series(refits, rebuilds, o):
     for r in refits:
         frame = r["experiment"]["refit_to"]
         rb = next((b for b in rebuilds.get(frame, []) if same_without_refit(r, b)), None)
-        refit_ms = next((stage_ms(r, n) for n in REGISTRY["target_passes"] if stage_ms(r, n) is not None), None)
+        refit_ms = next((stage_ms(r, n) for n in target_passes() if stage_ms(r, n) is not None), None)
         if rb is None:
             missing.add(r["pipeline"])
             continue
@@ -369,6 +378,9 @@ def chart_refit(results, o):
     refits = [r for r in results if (r.get("experiment") or {}).get("refit_to") and measured(r)]
     if not refits:
         o.skip("refit: no animation results")
+        return
+    if not target_passes():
+        o.skip("refit: no --registry (bvhlab builders --json), so no pass is known to move a tree to the frames")
         return
     rebuilds = group_by([r for r in results if measured(r) and not (r.get("experiment") or {}).get("refit_to")],
                         lambda r: r["scene"]["name"])
@@ -479,7 +491,7 @@ def draw_lod_panel(ax, by_p, fx, fy, xlabel, ylabel):
         pts = [q for q in pts if q[1] is not None]
         if not pts:
             continue
-        ax.plot([q[1] for q in pts], [q[2] for q in pts], marker="s" if is_embree(prs[0]) else "o",
+        ax.plot([q[1] for q in pts], [q[2] for q in pts], marker=marker_of(prs[0]),
                 ms=4, lw=1, label=p)
         for ratio, x, y in pts:
             ax.annotate(f"{ratio:g}", (x, y), textcoords="offset points", xytext=(3, 3), fontsize=6)
@@ -583,13 +595,13 @@ def chart_layouts(results, o):
             panels = layout_panels(set_name)
             fig, axes = panel_grid(len(panels), 5.4, 4.4, ncols_max=4)
             for ax, (title, ylabel, fy, fe) in zip(axes, panels):
-                for (p, v), pts in sorted(lines.items(), key=lambda q: (q[0][0], str(q[0][1]))):
-                    pts = [(w, fy(r), fe(r) if fe else (0.0, 0.0)) for w, r in pts if fy(r) is not None]
+                for (p, v), line in sorted(lines.items(), key=lambda q: (q[0][0], str(q[0][1]))):
+                    pts = [(w, fy(r), fe(r) if fe else (0.0, 0.0)) for w, r in line if fy(r) is not None]
                     if not pts:
                         continue
                     ax.errorbar([q[0] for q in pts], [q[1] for q in pts],
                                 yerr=[[q[2][0] for q in pts], [q[2][1] for q in pts]] if fe else None,
-                                marker="s" if p.startswith("embree") else "o", ms=4, lw=1.2, capsize=2,
+                                marker=marker_of(line[0][1]), ms=4, lw=1.2, capsize=2,
                                 color=colour[p], ls=styles[v], label=p + (f", {v}" if v else ""))
                 if fe:
                     draw_native_rate(ax, rs, set_name)
@@ -617,8 +629,9 @@ def chart_advice(data, o):
     fig, ax = plt.subplots(figsize=(9, 5.6), dpi=DPI)
     for e in ranking:
         ys = [e["build_ms"] + x * e["ns_per_ray"] * 1e-6 for x in xs]
-        ax.plot(xs, ys, lw=1.4, ls="--" if e.get("reference", e["pipeline"].startswith("embree")) else "-",
-                label=e["pipeline"])
+        # advise --json says which entries are a reference; files from before it, the registry.
+        reference = e.get("reference", is_reference_builder(builder_of_pipeline(e["pipeline"])))
+        ax.plot(xs, ys, lw=1.4, ls="--" if reference else "-", label=e["pipeline"])
     ax.axvline(n, color="black", lw=0.8, ls=":")
     ax.annotate(f"N = {n:,}", (n, 0), xycoords=("data", "axes fraction"), textcoords="offset points",
                 xytext=(4, 8), fontsize=8)

@@ -1,24 +1,65 @@
 """What a bvhlab result holds, for the charts: its build time and stages, its ray sets,
 its layout, and what the registry says of its stages.
+
+The stage properties come from the registry (`bvhlab builders --json`, which `bvhlab
+plot` writes to a file and hands over as --registry FILE), never from a stage's name:
+  reference           a builder of another library (Embree's): drawn apart (red
+                      squares, dashed advice lines);
+  needs_target_scene  a pass that moves a tree to another scene (refit): the refit
+                      chart compares a pipeline with it against the same pipeline
+                      without it;
+  ray_sets            the ray sets in the order their panels and rows are drawn.
+Without --registry (the script run by hand), no stage is known: no builder is
+another library's (a result still is where it carries build.embree_call_ms, which only
+Embree's builders write), no pass moves a tree (the refit chart is skipped, saying
+so), and the ray sets are in DEFAULT_RAY_ORDER. Pass `--registry` the output of
+`bvhlab builders --json` for what `bvhlab plot` draws.
 """
 import json
 import re
 
-RAY_ORDER = ["primary", "diffuse", "shadow", "ao", "random"]
+from .common import fail, read_json
 
-# Stage properties from the registry (`bvhlab builders --json`, handed over by `bvhlab
-# plot` as --registry FILE): the passes that move a tree to another scene, and the
-# builders of other libraries. Without a registry, today's names.
-REGISTRY = {"target_passes": ["refit"], "reference": None}
+# The ray sets' order where the registry lists none (a bvhlab from before its ray-set
+# table): the order the plot script kept before the registry had one.
+DEFAULT_RAY_ORDER = ["primary", "diffuse", "shadow", "ao", "random"]
+
+# None where no --registry was given; else {"reference": {builder names},
+# "target_passes": [pass names], "ray_order": [ray set names]}.
+REGISTRY = None
 
 
 def load_registry(path):
+    """Reads --registry FILE (bvhlab.builders/1): the stages' properties and, where it
+    has them, the ray sets with their order."""
+    global REGISTRY
     if not path:
         return
-    with open(path) as f:
-        stages = json.load(f)["stages"]
-    REGISTRY["target_passes"] = [e["name"] for e in stages if e["kind"] == "pass" and e["needs_target_scene"]]
-    REGISTRY["reference"] = {e["name"] for e in stages if e["reference"]}
+    data = read_json(path)
+    stages = data.get("stages") if isinstance(data, dict) else None
+    if not isinstance(stages, list):
+        fail(f"{path}: not a bvhlab.builders/1 file (no \"stages\"; bvhlab builders --json writes one)")
+    ray_sets = data.get("ray_sets")
+    REGISTRY = {
+        "reference": {e["name"] for e in stages if e.get("reference")},
+        "target_passes": [e["name"] for e in stages if e.get("kind") == "pass" and e.get("needs_target_scene")],
+        "ray_order": [s["name"] for s in sorted(ray_sets, key=lambda s: (s.get("order", 0), s["name"]))]
+        if isinstance(ray_sets, list) else DEFAULT_RAY_ORDER,
+    }
+
+
+def target_passes():
+    """The passes that move a tree to another scene (refit), by the registry."""
+    return REGISTRY["target_passes"] if REGISTRY else []
+
+
+def ray_order():
+    return REGISTRY["ray_order"] if REGISTRY else DEFAULT_RAY_ORDER
+
+
+def is_reference_builder(name):
+    """A builder of another library (Embree's), by the registry."""
+    return bool(REGISTRY) and name in REGISTRY["reference"]
 
 
 # ---------------------------------------------------------------- build
@@ -29,23 +70,24 @@ def measured(r):
     return not r.get("error") and "time_ms" in b and b.get("runs", 1) > 0
 
 
-def is_embree(r):
-    """An embree_* builder: its result times the rtcBuildBVH call (build.embree_call_ms).
-    Results written before that field existed are told by the builder's name."""
-    b = r.get("build") or {}
-    if "embree_call_ms" in b:
-        return True
-    if REGISTRY["reference"] is not None:
-        return builder_of(r) in REGISTRY["reference"]
-    return builder_of(r).startswith("embree")
+def is_reference(r):
+    """A build by another library's builder (Embree's): its result times the
+    rtcBuildBVH call (build.embree_call_ms). Results written before that field existed
+    are told by the registry's `reference`."""
+    return "embree_call_ms" in (r.get("build") or {}) or is_reference_builder(builder_of(r))
 
 
 def builder_of(r):
-    return (r.get("config") or {}).get("builder") or r["pipeline"].split("+")[0].split(":")[0]
+    return (r.get("config") or {}).get("builder") or builder_of_pipeline(r["pipeline"])
+
+
+def builder_of_pipeline(text):
+    """The builder of a pipeline as written: "binned_sah:bins=8+treelet" -> "binned_sah"."""
+    return text.split("+")[0].split(":")[0]
 
 
 def cost_range(r):
-    """What a builder costs, {median, min, max} ms: an embree_* stage's rtcBuildBVH call
+    """What a builder costs, {median, min, max} ms: an Embree builder's rtcBuildBVH call
     alone (a user of Embree traces Embree's own nodes; the conversion to bvhlab's format
     is ours), else the whole build."""
     b = r["build"]
@@ -82,7 +124,7 @@ def stage_ms(r, stage):
 
 
 def target_stage_re():
-    names = "|".join(re.escape(n) for n in REGISTRY["target_passes"]) or "(?!)"
+    names = "|".join(re.escape(n) for n in target_passes()) or "(?!)"
     return re.compile(r"\+(?:" + names + r")(?=[:+]|$)(:[^+]*)?")
 
 
@@ -94,7 +136,7 @@ def without_refit(r):
 def same_without_refit(r, rb):
     """rb is r's pipeline less the refit stage: by config where both have it, else by name."""
     if r.get("config") and rb.get("config"):
-        a = dict(r["config"], passes=[p for p in passes_of(r) if p.get("pass") not in REGISTRY["target_passes"]])
+        a = dict(r["config"], passes=[p for p in passes_of(r) if p.get("pass") not in target_passes()])
         return a == rb["config"]
     return rb["pipeline"] == without_refit(r)
 
@@ -107,9 +149,10 @@ def ray_stats(r, set_name):
 
 
 def ray_sets(rs):
-    """The ray sets traced in any of rs, in RAY_ORDER then by name."""
+    """The ray sets traced in any of rs, in the registry's order then by name."""
+    order = ray_order()
     names = {k for r in rs for k in (r.get("rays") or {}) if ray_stats(r, k)}
-    return [n for n in RAY_ORDER if n in names] + sorted(names - set(RAY_ORDER))
+    return [n for n in order if n in names] + sorted(names - set(order))
 
 
 def tests_per_ray(r, set_name):
