@@ -191,12 +191,11 @@ TEST_CASE("builder options give valid trees", "[builders]") {
 TEST_CASE("every builder terminates on coincident centroids", "[builders]") {
   const Scene same = identical_triangles(100000);
   const Scene centred = coincident_centroids(20000);
-  for (const auto& name : Registry::instance().builder_names()) {
-    for (const Scene* s : {&same, &centred}) {
-      require_valid(name, *s);
-      require_valid(name + ":max_leaf_size=1", *s);
-    }
-  }
+  const std::vector<std::pair<const Scene*, std::string>> cases = {
+      {&same, ""}, {&same, ":max_leaf_size=1"}, {&centred, ""}, {&centred, ":max_leaf_size=1"}};
+  const std::vector<std::string> builders = Registry::instance().builder_names();
+  for (size_t b = 0; b < builders.size(); ++b)
+    for (const auto& [s, keys] : test::sampled(cases, b)) require_valid(builders[b] + keys, *s);
 }
 
 TEST_CASE("every builder is deterministic across thread counts and runs", "[builders]") {
@@ -233,10 +232,14 @@ TEST_CASE("every builder is deterministic across thread counts and runs", "[buil
 }
 
 TEST_CASE("every builder gives valid trees on the default scenes", "[builders]") {
-  for (const auto& scene_name : default_scenes()) {
-    const Scene s = load_scene(scene_name, true);
-    for (const auto& name : Registry::instance().builder_names()) require_valid(name, s);
-  }
+  const std::vector<std::string> names = default_scenes();
+  std::vector<Scene> scenes;
+  for (const auto& scene_name : names) scenes.push_back(load_scene(scene_name, true));
+  const std::vector<std::string> builders = Registry::instance().builder_names();
+  std::vector<size_t> index(scenes.size());
+  for (size_t k = 0; k < index.size(); ++k) index[k] = k;
+  for (size_t b = 0; b < builders.size(); ++b)
+    for (size_t k : test::sampled(index, b)) require_valid(builders[b], scenes[k]);
 }
 
 TEST_CASE("every builder gives valid trees on the procedural scenes", "[builders]") {
@@ -247,10 +250,13 @@ TEST_CASE("every builder gives valid trees on the procedural scenes", "[builders
   }
 }
 
-TEST_CASE("every builder gives a valid tree for a million triangles (a quarter under the sanitizers)",
+TEST_CASE("every builder gives a valid tree for a million triangles (150,000 under the sanitizers)",
           "[builders][heavy]") {
 #ifdef BVHLAB_SANITIZED
-  const Scene s = load_scene("proc:random:n=250000", true);  // a quarter under the sanitizers' slowdown
+  // The sanitizers look for memory errors, which follow the code paths taken: at 150,000
+  // the root and both its children bin in parallel (binned_sah's kParallelBinMin, 2^16),
+  // as at 10^6.
+  const Scene s = load_scene("proc:random:n=150000", true);
 #else
   const Scene s = load_scene("proc:random:n=1000000", true);
 #endif

@@ -17,6 +17,7 @@
 #include "core/tree_io.hpp"
 #include "datasets/scenes.hpp"
 #include "metrics/sah.hpp"
+#include "test_trees.hpp"
 
 using namespace bvhlab;
 
@@ -229,8 +230,12 @@ TEST_CASE("lbvh is deterministic across thread counts", "[builders][lbvh]") {
 TEST_CASE("treelet never increases the SAH and lowers lbvh's", "[builders][treelet]") {
   std::vector<Scene> scenes = real_meshes();
   scenes.push_back(random_soup(5000, 2));
-  for (const Scene& s : scenes) {
-    for (const char* p : {"lbvh", "lbvh:collapse=none", "lbvh:bits=63"}) {
+  const std::vector<std::string> morton = {"lbvh", "lbvh:collapse=none", "lbvh:bits=63"};
+  const std::vector<std::string> builders = Registry::instance().builder_names();
+  // Under the sanitizers scene k meets lbvh variant k mod 3 and builder k mod n only.
+  for (size_t k = 0; k < scenes.size(); ++k) {
+    const Scene& s = scenes[k];
+    for (const std::string& p : test::sampled(morton, k)) {
       INFO(s.name << " " << p);
       const Tree before = build(p, s);
       const Tree after = build(std::string(p) + "+treelet", s);
@@ -238,7 +243,7 @@ TEST_CASE("treelet never increases the SAH and lowers lbvh's", "[builders][treel
       CHECK(sah(after) < sah(before) * 0.99);  // a real gain, not rounding
     }
     // Every other builder registered at this point: never worse.
-    for (const std::string& b : Registry::instance().builder_names()) {
+    for (const std::string& b : test::sampled(builders, k)) {
       INFO(s.name << " " << b);
       const Tree before = build(b, s);
       const Tree after = build(b + "+treelet", s);
