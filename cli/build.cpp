@@ -22,8 +22,9 @@ struct BuildOptions {
   std::string tree_out;
   std::string json_out;
   std::string refit_to;
-  bool embree_native = false;  // also time Embree's native builds (MEDIUM and HIGH)
-  std::string layout = "bvh2";  // also collapse the tree to this layout and report it
+  // --embree-native (also time Embree's native builds, MEDIUM and HIGH) and --layout (also
+  // collapse the tree to it and report it): the evaluation options build takes.
+  EvalRequest eval = eval_defaults(EvalReader::Build);
   bool quiet = false;
 };
 
@@ -57,7 +58,7 @@ void print_line(const Json& j, std::ostream& os) {
 
 int run_build(const BuildOptions& o) {
   Pipeline::parse(o.pipeline);  // a typo in the pipeline or layout costs nothing
-  Layout::parse(o.layout);
+  Layout::parse(o.eval.spec.layout);
   const Scene scene = load_scene(o.scene, o.quiet);
   Scene target;
   if (!o.refit_to.empty()) target = load_scene(o.refit_to, o.quiet);
@@ -65,8 +66,7 @@ int run_build(const BuildOptions& o) {
   spec.pipeline = o.pipeline;
   spec.threads = o.threads;
   spec.runs = o.runs;
-  spec.eval.embree_native = o.embree_native;
-  spec.eval.layout = o.layout;
+  spec.eval = o.eval.spec;
   const Measured m = measure(spec, scene, o.refit_to.empty() ? nullptr : &target);
 
   if (!o.tree_out.empty()) write_file_atomic(o.tree_out, m.tree_bytes);
@@ -94,10 +94,7 @@ void add_build(Commands& c) {
   a->add_option("--tree", o->tree_out, "write the tree file here");
   add_json(a, o->json_out);
   a->add_option("--refit-to", o->refit_to, "scene the refit pass moves the tree to");
-  a->add_flag("--embree-native", o->embree_native,
-              "also time Embree's own scene build (rtcCommitScene, MEDIUM and HIGH), as many runs: embree_native");
-  a->add_option("--layout", o->layout,
-                 "also collapse the tree to a layout and report it: bvh2 (default), bvh4, bvh8[:collapse=sah|greedy,...]");
+  add_eval_options(a, o->eval, EvalReader::Build);
   add_quiet(a, o->quiet);
   cmd.run = [o] {
     check_output_file(o->tree_out, "--tree", false);

@@ -11,7 +11,7 @@
 
 #include "core/error.hpp"
 #include "core/executor.hpp"
-#include "measure/option_ranges.hpp"
+#include "measure/eval_options.hpp"
 
 namespace bvhlab::cli {
 namespace fs = std::filesystem;
@@ -56,8 +56,7 @@ CLI::App* Commands::add_inputs_to_dir(const std::string& name, const std::string
 }
 
 void add_threads(CLI::App* app, unsigned& threads, const std::string& what) {
-  app->add_option("--threads", threads, what + " (0 = default: all cores; at most " + std::to_string(kMaxThreads) + ")")
-      ->check(range_check(kThreadsRange));
+  app->add_option("--threads", threads, threads_help(what))->check(range_check(kThreadsRange));
 }
 
 void add_json(CLI::App* app, std::string& path, const std::string& what) {
@@ -65,5 +64,23 @@ void add_json(CLI::App* app, std::string& path, const std::string& what) {
 }
 
 void add_quiet(CLI::App* app, bool& quiet, const std::string& what) { app->add_flag("--quiet", quiet, what); }
+
+void add_eval_options(CLI::App* app, EvalRequest& r, EvalReader command) {
+  for (const EvalOption& o : eval_options()) {
+    const EvalForm& f = o.form(command);
+    if (f.name.empty()) continue;
+    const std::string& help = f.help.empty() ? o.help : f.help;
+    if (o.type == EvalType::Flag) {
+      // Given, it sets the value the option does not start from (so --no-embree=false,
+      // like --epo=false, leaves the default).
+      app->add_flag_callback(f.name, [&r, &o, on = !f.inverted] { o.set(r, on); }, help);
+      continue;
+    }
+    CLI::Option* opt = app->add_option_function<std::string>(
+        f.name, [&r, &o](const std::string& text) { o.set(r, text); }, help);
+    if (!o.range_error) continue;
+    opt->type_name(o.type_name)->check(o.check);  // Count, Number: as a bound UINT or FLOAT
+  }
+}
 
 }  // namespace bvhlab::cli

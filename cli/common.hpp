@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "measure/eval_options.hpp"
 #include "measure/output_paths.hpp"
 
 namespace bvhlab::cli {
@@ -49,6 +50,10 @@ class Commands {
 void add_threads(CLI::App* app, unsigned& threads, const std::string& what = "threads");
 void add_json(CLI::App* app, std::string& path, const std::string& what = "the result JSON");
 void add_quiet(CLI::App* app, bool& quiet, const std::string& what = "no table on stdout");
+// The evaluation options (measure/eval_options.hpp) that `command` (Eval or Build) takes,
+// in the table's order, each as the command spells it, read into `r`, which must outlive
+// the parse. --help shows each with its type and range as a bound option would.
+void add_eval_options(CLI::App* app, EvalRequest& r, EvalReader command);
 
 // check_output_file and check_output_dir: measure/output_paths.hpp (shared with Python).
 using bvhlab::check_output_dir;

@@ -11,9 +11,6 @@
 #include "measure/heatmap.hpp"
 #include "measure/measure.hpp"
 #include "measure/report.hpp"
-#include "measure/option_ranges.hpp"
-#include "traversal/exact.hpp"
-#include "traversal/traverse_wide.hpp"
 
 namespace bvhlab::cli {
 namespace {
@@ -21,54 +18,31 @@ namespace {
 struct EvalCliOptions {
   std::string scene;
   std::string tree_in;
-  std::string rays = "primary,diffuse";
-  unsigned threads = 0;
-  unsigned width = 256;
-  float ct = 1.f, ci = 1.f;  // for SAH and EPO: a tree file does not record its builder's
-  bool epo = false;
-  bool no_embree = false;
   std::string json_out;
-  std::string debug_out;
-  uint32_t exact_rays = kDefaultExactSample;
-  std::string camera = "framed";  // parsed by parse_camera (traversal/rays.hpp)
-  std::string layout = "bvh2";
-  std::string kernel;             // empty: the fastest this CPU runs
-  std::string heatmap_dir;        // --heatmap: the primary rays' heatmaps go here
+  // The command's own: no table on stdout, no note, no scene loader warnings. It is not
+  // the evaluation's quiet (Python's alone, measure/eval_options.hpp): bvhlab eval always
+  // warns of rays that disagree with the reference.
   bool quiet = false;
+  EvalRequest eval = eval_defaults(EvalReader::Eval);  // every other option
 };
 
-int run_eval(const EvalCliOptions& o) {
-  std::vector<std::string> sets = split_list(o.rays);
-  // The result then reports the primary rays too, so the heatmap's sums can be checked
-  // against its means.
-  const bool heatmap = !o.heatmap_dir.empty();
-  if (heatmap && add_primary_rays(sets) && !o.quiet)
+int run_eval(EvalCliOptions& o) {
+  EvalRequest& r = o.eval;
+  if (check_eval_request(r, EvalReader::Eval) && !o.quiet)
     std::cerr << "bvhlab: note: --heatmap adds the primary rays to --rays\n";
-  const CameraKind camera = parse_camera(o.camera);  // before the scene: a typo costs nothing
-  const Layout layout = Layout::parse(o.layout);
-  if (layout.config.width != 2) pick_kernel(int(layout.config.width), o.kernel);
-  HeatmapSpec hm;
+  const EvalSpec& spec = r.spec;
+  const bool heatmap = !spec.heatmap.dir.empty();
   if (heatmap) {
-    hm = {o.heatmap_dir, std::filesystem::path(o.tree_in).stem().string(), o.tree_in, "--heatmap", ""};
+    name_heatmaps(r.spec.heatmap, o.tree_in, "");
     // Before the scene loads, by the scene's name as given (the hash is checked once it
     // is loaded, in add_evaluation).
-    check_heatmap_source(hm, {o.scene, "", "file:" + o.tree_in, o.tree_in, o.layout, to_string(camera), o.width, o.width});
+    check_heatmap_source(spec.heatmap, {o.scene, "", "file:" + o.tree_in, o.tree_in, spec.layout,
+                                        to_string(spec.camera), spec.width, spec.width});
   }
   const Scene scene = load_scene(o.scene, o.quiet);
   const TreeFile f = read_tree(o.tree_in);
   expect_tree_matches(f, scene, o.tree_in);
-  EvalSpec spec;
-  spec.rays = sets;
-  spec.width = o.width;
-  spec.epo = o.epo;
-  spec.embree_native = !o.no_embree;
-  spec.debug_out = o.debug_out;
-  spec.exact_rays = o.exact_rays;
-  spec.camera = camera;
-  spec.layout = o.layout;
-  spec.kernel = o.kernel;
-  spec.heatmap = hm;
-  const EvalRun run = eval_tree(scene, f.tree, "file:" + o.tree_in, o.tree_in, spec, o.threads, o.ct, o.ci);
+  const EvalRun run = eval_tree(scene, f.tree, "file:" + o.tree_in, o.tree_in, spec, r.threads, r.ct, r.ci);
   const Json& j = run.result;
   if (!run.violations.empty()) {
     if (!o.json_out.empty()) write_json(o.json_out, j);
@@ -103,8 +77,8 @@ int run_eval(const EvalCliOptions& o) {
         std::cout << "\n";
       }
     if (heatmap) {
-      const std::string stem = heatmap_stem(scene.name, spec.heatmap.label, o.layout);
-      std::cout << "  heatmaps " << (std::filesystem::path(o.heatmap_dir) / stem).string()
+      const std::string stem = heatmap_stem(scene.name, spec.heatmap.label, spec.layout);
+      std::cout << "  heatmaps " << (std::filesystem::path(spec.heatmap.dir) / stem).string()
                 << ".{node_tests,tri_tests,total_tests}.{npy,json,png}\n";
     }
   }
@@ -120,36 +94,11 @@ void add_eval(Commands& c) {
   Command& cmd = c.add_with_scene("eval", "measure a tree: SAH, EPO, statistics, ray sets against a reference", o->scene);
   CLI::App* a = cmd.app;
   a->add_option("--tree", o->tree_in, "tree file (.bvh)")->required();
-  a->add_option("--rays", o->rays, "comma-separated ray sets: primary,shadow,diffuse,ao,random");
-  add_threads(a, o->threads);
   add_json(a, o->json_out);
-  a->add_option("--width", o->width, "primary rays per row (and column)")->check(range_check(kWidthRange));
-  a->add_option("--camera", o->camera,
-                "primary camera: framed (the scene box fills the image; default) or legacy (the 45 deg view of "
-                "results before it)");
-  a->add_option("--ct", o->ct, "SAH cost of an inner node (default 1)")->check(range_check(kCtRange));
-  a->add_option("--ci", o->ci, "SAH cost of a triangle test (default 1)")->check(range_check(kCiRange));
-  a->add_flag("--epo", o->epo, "also compute EPO (slow on large scenes)");
-  a->add_flag("--no-embree", o->no_embree, "skip the embree_native baseline");
-  a->add_option("--debug-out", o->debug_out, "write every disagreement with the reference here");
-  a->add_option("--exact-rays", o->exact_rays,
-                "rays per set checked against the exact (CGAL) closest hit, evenly strided; 0: none (default " +
-                    std::to_string(kDefaultExactSample) + ")")
-      ->check(range_check(kExactRaysRange));
-  a->add_option("--layout", o->layout,
-                 "what the rays traverse: bvh2 (the tree as stored; default), bvh4, bvh8[:collapse=sah|greedy,"
-                 "max_leaf_size=N,pack=4|1,ct=X,ci=Y], or Embree's own wide tree embree4, embree8[:quality=low|medium|high,"
-                 "max_leaf_size=N,ct=X,ci=Y] (docs/layouts.md)");
-  a->add_option("--kernel", o->kernel,
-                "traversal kernel: auto (default: the fastest this CPU runs), scalar, sse4, avx2, avx512");
-  a->add_option("--heatmap", o->heatmap_dir,
-                "write the primary rays' per-pixel node tests, triangle tests and their sum here (.npy, .json, .png; "
-                "adds primary to --rays)");
+  add_eval_options(a, o->eval, EvalReader::Eval);
   add_quiet(a, o->quiet);
   cmd.run = [o] {
     check_output_file(o->json_out, "--json");
-    check_output_dir(o->heatmap_dir, "--heatmap");
-    check_output_file(o->debug_out, "--debug-out", false);
     return run_eval(*o);
   };
 }

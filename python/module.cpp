@@ -24,8 +24,8 @@
 #include "core/tree_io.hpp"
 #include "datasets/scenes.hpp"
 #include "measure/output_paths.hpp"
+#include "measure/eval_options.hpp"
 #include "measure/measure.hpp"
-#include "measure/option_ranges.hpp"
 #include "measure/report.hpp"
 #include "measure/results_csv.hpp"
 #include "measure/summary.hpp"
@@ -86,7 +86,7 @@ py::dtype node_dtype() {
 }
 
 // A numeric argument checked as the CLI checks the same option, with the same range and
-// CLI11's message (measure/option_ranges.hpp). Taken as a Python object, not as a
+// CLI11's message (measure/eval_options.hpp). Taken as a Python object, not as a
 // C++ unsigned or float: pybind11 would refuse -1 or 10**30 with a TypeError dumping the
 // signature, and take NaN or a negative ct. The value is read from the text the range
 // check read, so it is the value the CLI gets for the same digits.

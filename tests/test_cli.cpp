@@ -8,6 +8,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "measure/eval_options.hpp"
 #include "tests/cli_helpers.hpp"
 
 using namespace bvhlab::test;
@@ -185,5 +186,23 @@ TEST_CASE("cli: builders lists the layouts with their parameters, as text and JS
     CHECK(p["pack"]["range"] == "4|1");
     CHECK(p["ct"]["type"] == "number");
     CHECK(p["ci"]["type"] == "number");
+  }
+}
+
+TEST_CASE("cli: eval's and build's evaluation options are the table's, flag and help", "[cli]") {
+  using namespace bvhlab;
+  for (const auto& [command, reader] : {std::pair{"eval", EvalReader::Eval}, std::pair{"build", EvalReader::Build}}) {
+    const CmdResult h = run_cmd({command, "--help"});
+    REQUIRE(h.code == 0);
+    size_t taken = 0;
+    for (const EvalOption& o : eval_options()) {
+      const EvalForm& f = o.form(reader);
+      if (f.name.empty()) continue;
+      ++taken;
+      INFO(command << " " << f.name);
+      CHECK(h.out.find("  " + f.name + " ") != std::string::npos);
+      CHECK(h.out.find(f.help.empty() ? o.help : f.help) != std::string::npos);
+    }
+    CHECK(taken == (reader == EvalReader::Eval ? 13u : 2u));  // all but Python's quiet; embree_native and layout
   }
 }
