@@ -2,6 +2,7 @@
 // measure: every field read with a typed getter that names the file and the field,
 // every pipeline parsed and every scene resolved before anything is measured, so a
 // typo costs nothing and never fails half-way through a sweep.
+#include <algorithm>
 #include <filesystem>
 #include <map>
 #include <iomanip>
@@ -15,6 +16,7 @@
 #include "datasets/scenes.hpp"
 #include "experiments/json_fields.hpp"
 #include "experiments/runner.hpp"
+#include "measure/eval_options.hpp"
 #include "traversal/rays.hpp"
 
 namespace bvhlab {
@@ -113,31 +115,51 @@ std::vector<std::string> read_pipelines(const JsonFields& f) {
   return out;
 }
 
-// Everything a configuration shares but scene, pipeline and thread count.
+// The evaluation options an experiment file sets (measure/eval_options.hpp), each read
+// with the getter of its type, so that a value of the wrong type or out of range names
+// the field; the axes (threads, layouts) are the expansion's. Unset, the library's
+// defaults: no rays, no Embree.
+EvalSpec read_eval(const JsonFields& f) {
+  EvalRequest r = eval_defaults(EvalReader::Experiment);
+  for (const EvalOption& o : eval_options()) {
+    const EvalForm& form = o.experiment;
+    if (form.name.empty() || form.axis || !f.has(form.name.c_str())) continue;
+    const char* key = form.name.c_str();
+    EvalValue v;
+    if (o.type == EvalType::Flag || !form.flag_value.empty()) {
+      v = f.flag(key, false);
+    } else if (o.type == EvalType::Count) {
+      v = std::to_string(f.integer(key, 0, o.lo, o.hi));
+    } else if (o.type == EvalType::Names) {
+      const std::vector<std::string> names = f.texts(key);
+      for (const auto& n : names)
+        if (std::find(o.choices.begin(), o.choices.end(), n) == o.choices.end()) {
+          std::string list;
+          for (const auto& c : o.choices) list += (list.empty() ? "" : ", ") + c;
+          throw InputError(f.where(key) + ": unknown " + o.item + " '" + n + "'; valid: " + list);
+        }
+      v = names;
+    } else {
+      throw InternalError("experiment key '" + form.name + "': no reader for the type of option " + o.key);
+    }
+    set_eval_option(r, o, v, EvalReader::Experiment);
+  }
+  return r.spec;
+}
+
+// Everything a configuration shares but scene, pipeline, thread count and layout.
 RunConfig read_common(const JsonFields& f) {
   RunConfig base;
   // `runs` may be written as a one-element list, as other fields are lists.
   base.runs = unsigned(f.has("runs") && f.at("runs").is_array() ? f.integers("runs", 1, 1000).at(0)
                                                                 : f.integer("runs", 3, 1, 1000));
-  if (f.has("rays")) {
-    base.rays = f.texts("rays");
-    for (const auto& r : base.rays) {
-      const auto& valid = ray_set_names();
-      if (std::find(valid.begin(), valid.end(), r) == valid.end()) {
-        std::string list;
-        for (const auto& v : valid) list += (list.empty() ? "" : ", ") + v;
-        throw InputError(f.where("rays") + ": unknown ray set '" + r + "'; valid: " + list);
-      }
-    }
-  }
-  base.width = unsigned(f.integer("primary_width", 256, 1, 8192));
-  base.epo = f.flag("epo", false);
-  base.embree_native = f.flag("embree_native", false);
-  base.heatmaps = f.flag("heatmaps", false);
+  base.eval = read_eval(f);
   // Unlike eval --heatmap, which adds the primary rays, an experiment's ray sets are its
   // identity (they name its run files), so a missing primary is the file's mistake.
-  if (base.heatmaps && std::find(base.rays.begin(), base.rays.end(), "primary") == base.rays.end())
-    throw InputError(f.where("heatmaps") + ": heatmaps are of the primary rays; add \"primary\" to \"rays\"");
+  const std::vector<std::string>& rays = base.eval.rays;
+  if (!base.eval.heatmap.dir.empty() && std::find(rays.begin(), rays.end(), "primary") == rays.end())
+    throw InputError(f.where(eval_option_name("heatmap_dir", EvalReader::Experiment)) +
+                     ": heatmaps are of the primary rays; add \"primary\" to \"rays\"");
   return base;
 }
 
@@ -188,14 +210,27 @@ std::vector<SceneFrame> read_animation(const JsonFields& top) {
   return out;
 }
 
+// The keys of an experiment file, in the order its unknown-key message lists them. Those
+// of evaluation options are the table's (measure/eval_options.hpp): load_experiment
+// refuses to run with a table key missing here.
+constexpr const char* kKeys[] = {"name", "description", "scenes", "pipelines", "threads", "rays", "runs",
+                                 "primary_width", "epo", "embree_native", "animation", "layouts", "heatmaps"};
+
+void expect_table_keys() {
+  for (const EvalOption& o : eval_options())
+    if (!o.experiment.name.empty() && std::find(std::begin(kKeys), std::end(kKeys), o.experiment.name) == std::end(kKeys))
+      throw InternalError("experiment files: key '" + o.experiment.name + "' of evaluation option " + o.key +
+                          " is not among the file's keys");
+}
+
 }  // namespace
 
 Experiment load_experiment(const std::string& path, const std::vector<std::string>& scenes_override) {
   const Json j = read_json_file(path);
   if (!j.is_object()) throw InputError(path + ": an experiment is a JSON object");
   const JsonFields f(j, path);
-  f.only({"name", "description", "scenes", "pipelines", "threads", "rays", "runs", "primary_width", "epo",
-          "embree_native", "animation", "layouts", "heatmaps"});
+  expect_table_keys();
+  f.only(kKeys);
   Experiment e;
   e.path = path;
   e.name = f.text("name", fs::path(path).stem().string());
@@ -258,7 +293,7 @@ Experiment load_experiment(const std::string& path, const std::vector<std::strin
           c.refit_to = refit ? sf.refit_to : "";
           c.pipeline = p;
           c.threads = t;
-          c.layout = l;
+          c.eval.layout = l;
           c.group = group;
           c.index = e.runs.size();
           e.runs.push_back(c);
@@ -274,7 +309,7 @@ Experiment load_experiment(const std::string& path, const std::vector<std::strin
     if (!fresh)
       throw InputError(path + ": configurations " + std::to_string(it->second) + " and " + std::to_string(c.index) +
                        " are the same (" + c.scene + ", " + c.pipeline + ", threads " + std::to_string(c.threads) +
-                       ", layout " + c.layout + "): a scene, pipeline or thread count is listed twice");
+                       ", layout " + c.eval.layout + "): a scene, pipeline or thread count is listed twice");
   }
   return e;
 }

@@ -27,7 +27,7 @@ JsonFields::JsonFields(const Json& obj, std::string where) : obj_(obj), where_(s
   if (!obj_.is_object()) throw InputError(where_ + ": expected a JSON object, got " + shown(obj_));
 }
 
-void JsonFields::only(std::initializer_list<const char*> keys) const {
+void JsonFields::only(std::span<const char* const> keys) const {
   for (auto it = obj_.begin(); it != obj_.end(); ++it) {
     bool ok = false;
     for (const char* k : keys) ok |= it.key() == k;

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <initializer_list>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -18,7 +19,8 @@ class JsonFields {
   JsonFields(const Json& obj, std::string where);
 
   // Every key must be one of these.
-  void only(std::initializer_list<const char*> keys) const;
+  void only(std::initializer_list<const char*> keys) const { only(std::span(keys.begin(), keys.size())); }
+  void only(std::span<const char* const> keys) const;
   bool has(const char* key) const { return obj_.contains(key); }
   const Json& at(const char* key) const { return obj_.at(key); }
   std::string where(const std::string& key) const { return where_ + ": " + key; }

@@ -44,13 +44,13 @@ std::string fmt_seconds(double s) {
 
 Json RunConfig::key() const {
   Json k{{"scene", scene}, {"pipeline", pipeline}, {"threads", threads}, {"runs", runs},
-         {"rays", rays},   {"width", width},       {"epo", epo},         {"embree_native", embree_native},
+         {"rays", eval.rays}, {"width", eval.width}, {"epo", eval.epo}, {"embree_native", eval.embree_native},
          {"refit_to", refit_to}};
   // bvh2 was the only layout before the axis existed: leaving it out keeps the ids, and
   // so the run files, of every experiment written before.
-  if (layout != "bvh2") k["layout"] = layout;
+  if (eval.layout != "bvh2") k["layout"] = eval.layout;
   // Likewise heatmaps; a run that had none is run again when they are asked for.
-  if (heatmaps) k["heatmaps"] = true;
+  if (!eval.heatmap.dir.empty()) k["heatmaps"] = true;
   return k;
 }
 
@@ -135,9 +135,10 @@ void check_out_dir(const std::string& dir, const std::string& name) {
 
 namespace {
 
-// Where a configuration's heatmaps go: OUT/heatmaps, named by the pipeline.
+// Where a configuration's heatmaps go: OUT/heatmaps (its heatmap.dir below OUT), named
+// by the pipeline.
 HeatmapSpec heatmap_spec(const std::string& out_dir, const RunConfig& c) {
-  return {(fs::path(out_dir) / "heatmaps").string(), c.pipeline, "", "--out", "heatmaps"};
+  return {(fs::path(out_dir) / c.eval.heatmap.dir).string(), c.pipeline, "", "--out", "heatmaps"};
 }
 
 // Two configurations whose heatmap files would have one name (file names keep letters,
@@ -146,13 +147,13 @@ HeatmapSpec heatmap_spec(const std::string& out_dir, const RunConfig& c) {
 void refuse_heatmap_clashes(const Experiment& e, const std::string& path) {
   std::map<std::string, const RunConfig*> owner;
   for (const RunConfig& c : e.runs) {
-    if (!c.heatmaps) continue;
-    const std::string stem = heatmap_stem(c.scene, heatmap_spec("", c).label, c.layout);
+    if (c.eval.heatmap.dir.empty()) continue;
+    const std::string stem = heatmap_stem(c.scene, heatmap_spec("", c).label, c.eval.layout);
     const auto [it, added] = owner.emplace(stem, &c);
     const RunConfig& first = *it->second;
-    if (!added && (first.scene != c.scene || first.pipeline != c.pipeline || first.layout != c.layout))
-      throw InputError(path + ": heatmaps: " + first.scene + " " + first.pipeline + " " + first.layout + " and " +
-                       c.scene + " " + c.pipeline + " " + c.layout + " would both write heatmaps/" + stem +
+    if (!added && (first.scene != c.scene || first.pipeline != c.pipeline || first.eval.layout != c.eval.layout))
+      throw InputError(path + ": heatmaps: " + first.scene + " " + first.pipeline + " " + first.eval.layout + " and " +
+                       c.scene + " " + c.pipeline + " " + c.eval.layout + " would both write heatmaps/" + stem +
                        ".*; rename one, or drop \"heatmaps\"");
   }
 }
@@ -160,9 +161,9 @@ void refuse_heatmap_clashes(const Experiment& e, const std::string& path) {
 // A finished configuration whose heatmaps were asked for but are gone (removed by
 // hand, or never drawn): its result alone would leave plot without them.
 bool heatmaps_missing(const std::string& out_dir, const RunConfig& c, const Json& result) {
-  if (!c.heatmaps || !result.contains("rays") || !result.contains("scene")) return false;
+  if (c.eval.heatmap.dir.empty() || !result.contains("rays") || !result.contains("scene")) return false;
   const HeatmapSpec h = heatmap_spec(out_dir, c);
-  const std::string stem = heatmap_stem(result["scene"].value("name", c.scene), h.label, c.layout);
+  const std::string stem = heatmap_stem(result["scene"].value("name", c.scene), h.label, c.eval.layout);
   for (const std::string& q : heatmap_quantities())
     for (const char* ext : {".npy", ".json", ".png"})
       if (!fs::exists(fs::path(h.dir) / (stem + "." + q + ext))) return true;
@@ -208,15 +209,12 @@ class ConfigMeasurer {
       }
       Json r = built_->result;
       if (!built_->violations.empty()) return r;  // rays through an invalid tree would measure a bug
-      if (!c.rays.empty() || c.layout != "bvh2") {
-        EvalSpec e;
-        e.rays = c.rays;
-        e.width = c.width;
-        e.embree_native = c.embree_native;
-        e.layout = c.layout;
+      if (!c.eval.rays.empty() || c.eval.layout != "bvh2") {
+        EvalSpec e = c.eval;
+        e.epo = false;  // computed with the build, once per group
         // Named by the pipeline; the counts do not depend on the thread count, so the
         // configurations of a threads sweep write the same bytes.
-        if (c.heatmaps) e.heatmap = heatmap_spec(out_dir_, c);
+        if (!c.eval.heatmap.dir.empty()) e.heatmap = heatmap_spec(out_dir_, c);
         const Pipeline p = Pipeline::parse(c.pipeline);
         add_evaluation(r, c.refit_to.empty() ? loaded_ : target_, built_->tree, e, r["build"]["threads"].get<unsigned>(),
                        p.common().ct, p.common().ci);
@@ -238,11 +236,11 @@ class ConfigMeasurer {
     m.pipeline = c.pipeline;
     m.threads = c.threads;
     m.runs = c.runs;
-    m.eval = EvalSpec{};
-    m.eval.width = c.width;
-    m.eval.epo = c.epo;
-    m.eval.embree_native = c.embree_native;
-    if (c.embree_native) {
+    m.eval = c.eval;  // its EPO and Embree's native builds; no rays, no layout, no heatmaps
+    m.eval.rays.clear();
+    m.eval.layout = EvalSpec{}.layout;
+    m.eval.heatmap = {};
+    if (c.eval.embree_native) {
       const Scene& on = c.refit_to.empty() ? loaded_ : target_;
       const std::string key = on.name + "|" + std::to_string(c.threads) + "|" + std::to_string(c.runs);
       if (!native_builds_.count(key)) native_builds_[key] = embree_native_builds(on, c.threads, c.runs);
@@ -262,7 +260,7 @@ class ConfigMeasurer {
 void print_progress(size_t i, size_t n, const RunConfig& c, double elapsed, size_t measured, double measured_s) {
   const std::string eta = measured ? fmt_seconds(measured_s / double(measured) * double(n - i)) : "?";
   std::cerr << "\r\033[K[" << i + 1 << "/" << n << "] " << c.scene << "  " << c.pipeline
-            << (c.layout == "bvh2" ? "" : "  " + c.layout) << "  threads "
+            << (c.eval.layout == "bvh2" ? "" : "  " + c.eval.layout) << "  threads "
             << (c.threads ? std::to_string(c.threads) : "all") << "  elapsed " << fmt_seconds(elapsed) << "  ETA " << eta
             << std::flush;
 }
@@ -278,7 +276,7 @@ int cmd_run(const std::string& experiment_path, const RunnerOptions& o) {
   if (o.dry_run) {
     for (const RunConfig* c : mine)
       std::cout << c->index << "  " << c->scene << "  " << c->pipeline << "  threads " << c->threads << "  layout "
-                << c->layout << (c->refit_to.empty() ? "" : "  refit to " + c->refit_to) << "\n";
+                << c->eval.layout << (c->refit_to.empty() ? "" : "  refit to " + c->refit_to) << "\n";
     std::cout << e.runs.size() << " configurations in " << e.name << "\n";
     return 0;
   }
@@ -288,9 +286,9 @@ int cmd_run(const std::string& experiment_path, const RunnerOptions& o) {
   // run with another primary_width, another scene of the same name). The scene's hash
   // is checked again once it is loaded, before its rays.
   for (const RunConfig* c : mine)
-    if (c->heatmaps)
-      check_heatmap_source(heatmap_spec(o.out_dir, *c),
-                           {c->scene, "", c->pipeline, "", c->layout, to_string(CameraKind::Framed), c->width, c->width});
+    if (!c->eval.heatmap.dir.empty())
+      check_heatmap_source(heatmap_spec(o.out_dir, *c), {c->scene, "", c->pipeline, "", c->eval.layout,
+                                                         to_string(c->eval.camera), c->eval.width, c->eval.width});
   std::error_code ec;
   fs::create_directories(fs::path(o.out_dir) / "runs", ec);
   if (ec) throw InputError(o.out_dir + ": cannot create output directory (" + ec.message() + ")");
@@ -317,7 +315,7 @@ int cmd_run(const std::string& experiment_path, const RunnerOptions& o) {
     const auto t0 = std::chrono::steady_clock::now();
     Json r = measurer.measure_one(c);
     if (!r.value("valid", false) || !r.value("valid_hits", true)) ++failed;
-    r["experiment"] = {{"name", e.name}, {"index", c.index}, {"id", c.id()}, {"layout", c.layout}};
+    r["experiment"] = {{"name", e.name}, {"index", c.index}, {"id", c.id()}, {"layout", c.eval.layout}};
     if (!c.refit_to.empty()) r["experiment"]["refit_to"] = c.refit_to;
     write_json(file, Json{{"tool_version", build_info::kVersion}, {"key", c.key()}, {"result", r}});
     results.push_back(r);

@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "measure/measure.hpp"
 #include "measure/report.hpp"
 
 namespace bvhlab {
@@ -18,13 +19,12 @@ struct RunConfig {
   std::string pipeline;  // canonical: sweep values written into the stages
   unsigned threads = 0;
   unsigned runs = 1;
-  std::vector<std::string> rays;
-  unsigned width = 0;
-  bool epo = false;
-  bool embree_native = false;
+  // The evaluation, read through the table of evaluation options (measure/eval_options.hpp):
+  // rays, width, epo, embree_native, the layout as the experiment file spells it, and
+  // heatmap.dir "heatmaps" (below the output directory) where the primary rays' heatmaps
+  // are asked for; every other field is EvalSpec's default.
+  EvalSpec eval;
   std::string refit_to;  // animation frames: the frame this run refits to
-  std::string layout = "bvh2";  // what the rays traverse, as the experiment file spells it
-  bool heatmaps = false;  // the primary rays' heatmaps into OUT/heatmaps (measure/heatmap.hpp)
   size_t group = 0;  // configurations differing only in layout share it (one build)
 
   Json key() const;            // the identity written into each run file

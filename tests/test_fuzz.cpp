@@ -37,7 +37,7 @@ namespace fs = std::filesystem;
 
 namespace {
 
-using Rng = std::mt19937_64;  // fully specified by the standard: the same files everywhere
+using FuzzRng = std::mt19937_64;  // fully specified by the standard: the same files everywhere (not bvhlab::Rng)
 
 #ifdef BVHLAB_SANITIZED
 constexpr int kMutantsPerSeed = 40;
@@ -48,7 +48,7 @@ constexpr int kMutantsPerSeed = 110;
 // than that is a hang the deadline failed to catch.
 constexpr double kMaxSecondsPerFile = 15.0;
 
-uint64_t pick(Rng& rng, uint64_t n) { return n ? std::uniform_int_distribution<uint64_t>(0, n - 1)(rng) : 0; }
+uint64_t pick(FuzzRng& rng, uint64_t n) { return n ? std::uniform_int_distribution<uint64_t>(0, n - 1)(rng) : 0; }
 
 bool looks_binary(const std::string& s) {
   return std::memchr(s.data(), '\0', std::min<size_t>(s.size(), 4096)) != nullptr;
@@ -79,7 +79,7 @@ const uint32_t kHugeWords[] = {0xffffffffu, 0x7fffffffu, 0x80000000u, 0x7f800000
                                0x10000000u, 0u};
 
 // One mutant of `s`: one to four stacked mutations, the kinds chosen by the seed.
-std::string mutate(const std::string& s, Rng& rng) {
+std::string mutate(const std::string& s, FuzzRng& rng) {
   std::string m = s;
   const bool text = !looks_binary(s);
   const int rounds = 1 + int(pick(rng, 4));
@@ -206,7 +206,7 @@ TEST_CASE("fuzz: mutated mesh files load or fail with an InputError", "[fuzz]") 
   const fs::path dir = bvhlab::test::scratch_dir("fuzz_mesh");
   const std::vector<Seed> seeds = mesh_seeds(dir);
   REQUIRE(seeds.size() >= 30);
-  Rng rng(0x62766c6675a7a001ull);
+  FuzzRng rng(0x62766c6675a7a001ull);
   uint64_t files = 0, loaded = 0, rejected = 0;
   double worst = 0.0;
   std::string worst_name;
@@ -271,7 +271,7 @@ TEST_CASE("fuzz: mutated tree files decode or fail with an InputError; decoded o
     write_file_atomic(f.string(), encode_tree(t, s.triangle_count(), scene_hash(s)));
     seeds.push_back({std::move(s), bvhlab::test::slurp(f.string())});  // a real file, as written
   }
-  Rng rng(0x62766c7472656501ull);
+  FuzzRng rng(0x62766c7472656501ull);
 #ifdef BVHLAB_SANITIZED
   const int per_seed = 150;
 #else
@@ -367,7 +367,7 @@ TEST_CASE("fuzz: experiment files with wrong types and out-of-range values load 
       FAIL(what << ": not an InputError: " << err.what());
     }
   };
-  Rng rng(2026);
+  FuzzRng rng(2026);
   for (const auto& entry : fs::directory_iterator(BVHLAB_SOURCE_DIR "/experiments/configs")) {
     const std::string original = test::slurp(entry.path().string());
     const Json base = Json::parse(original);
