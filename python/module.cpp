@@ -85,28 +85,31 @@ py::dtype node_dtype() {
   return py::dtype::from_args(d);
 }
 
-// A numeric argument checked as the CLI checks the same option, with the same range and
-// CLI11's message (measure/eval_options.hpp). Taken as a Python object, not as a
-// C++ unsigned or float: pybind11 would refuse -1 or 10**30 with a TypeError dumping the
-// signature, and take NaN or a negative ct. The value is read from the text the range
-// check read, so it is the value the CLI gets for the same digits.
-template <class T>
-T checked(const py::handle& v, const char* name, const OptionRange<T>& r) {
-  constexpr bool integral = std::is_integral_v<T>;
+// A numeric argument as the text the CLI would read for it, refused with a one-line
+// TypeError when it is no number (`integral`: no int). Taken as a Python object, not as
+// a C++ unsigned or float: pybind11 would refuse -1 or 10**30 with a TypeError dumping
+// the signature, and take NaN or a negative ct. An integral value as its digits (ct=-1
+// reads "-1", as the CLI's --ct -1 does).
+std::string number_text(const py::handle& v, const std::string& name, bool integral) {
   const bool number = !PyBool_Check(v.ptr()) && !PyUnicode_Check(v.ptr()) && !PyBytes_Check(v.ptr()) &&
                       (PyIndex_Check(v.ptr()) || (!integral && PyObject_HasAttrString(v.ptr(), "__float__")));
   if (!number)
-    throw py::type_error(std::string(name) + ": expected " + (integral ? "an int" : "a number") + ", got " +
+    throw py::type_error(name + ": expected " + (integral ? "an int" : "a number") + ", got " +
                          py::str(py::type::handle_of(v).attr("__name__")).cast<std::string>());
-  // An integral value as its digits (ct=-1 reads "-1", as the CLI's --ct -1 does).
-  std::string text;
   if (PyIndex_Check(v.ptr())) {
     const auto i = py::reinterpret_steal<py::object>(PyNumber_Index(v.ptr()));
     if (!i) throw py::error_already_set();
-    text = py::str(i);
-  } else {
-    text = py::repr(py::float_(py::reinterpret_borrow<py::object>(v)));
+    return py::str(i);
   }
+  return py::repr(py::float_(py::reinterpret_borrow<py::object>(v)));
+}
+
+// A numeric argument checked as the CLI checks the same option, with the same range and
+// CLI11's message (measure/eval_options.hpp). The value is read from the text the range
+// check read, so it is the value the CLI gets for the same digits.
+template <class T>
+T checked(const py::handle& v, const char* name, const OptionRange<T>& r) {
+  const std::string text = number_text(v, name, std::is_integral_v<T>);
   if (const std::string e = range_error(r, text); !e.empty()) throw InputError(std::string(name) + ": " + e);
   T out{};
   CLI::detail::lexical_cast(text, out);
@@ -200,11 +203,6 @@ ScenePtr scene_from_arrays(const py::object& vertices_in, const py::object& tria
   return s;
 }
 
-std::vector<std::string> ray_list(const py::object& rays) {
-  if (py::isinstance<py::str>(rays)) return split_list(rays.cast<std::string>());
-  return rays.cast<std::vector<std::string>>();
-}
-
 PyTree make_tree(Tree tree, ScenePtr scene) {
   PyTree t;
   t.file.triangle_count = scene->triangle_count();
@@ -290,49 +288,97 @@ struct CountsOwner {
   std::vector<RayCounters> counters;
 };
 
+// An evaluation option's value as bvhlab/__init__.py hands it over, its type checked
+// there already (a bool for a flag, a str for text and paths, a str or a list of str
+// for names), a number checked here.
+EvalValue eval_value(const EvalOption& o, const py::handle& v) {
+  switch (o.type) {
+    case EvalType::Flag: return v.cast<bool>();
+    case EvalType::Count: return number_text(v, o.python.name, true);
+    case EvalType::Number: return number_text(v, o.python.name, false);
+    case EvalType::Names:
+      if (py::isinstance<py::str>(v)) return v.cast<std::string>();
+      return v.cast<std::vector<std::string>>();
+    case EvalType::Text:
+    case EvalType::Path: return v.cast<std::string>();
+  }
+  throw InternalError("eval_value: option " + o.key + " of no type");
+}
+
+const char* type_text(EvalType t) {
+  switch (t) {
+    case EvalType::Names: return "names";
+    case EvalType::Count: return "count";
+    case EvalType::Number: return "number";
+    case EvalType::Flag: return "flag";
+    case EvalType::Text: return "text";
+    case EvalType::Path: return "path";
+  }
+  return "?";
+}
+
+// The table of evaluation options as bvhlab/__init__.py builds evaluate()'s signature,
+// checks and docstring from: per keyword argument, in order, its name, type, default
+// (None where None is taken: the tree's own, or nothing), help, range, the item of a
+// list, and the bvhlab eval flag it stands for.
+py::list eval_options_list() {
+  const EvalRequest d = eval_defaults(EvalReader::Python);
+  py::list out;
+  for (const EvalOption& o : eval_options()) {
+    const EvalForm& f = o.python;
+    if (f.name.empty()) continue;
+    py::dict e;
+    e["name"] = f.name;
+    e["type"] = type_text(o.type);
+    e["none"] = f.none;
+    const EvalValue v = o.get(d);
+    py::object def = py::none();
+    if (!f.none) {
+      if (o.type == EvalType::Names) def = py::tuple(py::cast(std::get<std::vector<std::string>>(v)));
+      else if (o.type == EvalType::Flag) def = py::bool_(std::get<bool>(v));
+      else if (o.type == EvalType::Count) def = py::int_(py::str(std::get<std::string>(v)));
+      else if (o.type == EvalType::Number) def = py::float_(py::str(std::get<std::string>(v)));
+      else def = py::str(std::get<std::string>(v));
+    }
+    e["default"] = def;
+    e["help"] = f.help.empty() ? o.help : f.help;
+    e["range"] = o.range;
+    e["item"] = o.item;
+    e["cli"] = o.eval.name.empty() ? py::object(py::none()) : py::object(py::str(o.eval.name));
+    out.append(e);
+  }
+  return out;
+}
+
 // evaluate()'s two halves for bvhlab/__init__.py: the result dict, and per ray set its
 // node_tests / tri_tests / node_visits as strided views over one kept counter array.
-py::tuple evaluate_tree(ScenePtr scene, const PyTree& tree, const py::object& rays, const py::object& width_in,
-                        const py::object& threads_in, bool embree_native, bool epo, const py::object& exact_rays_in,
-                        const std::string& camera, const std::optional<std::string>& layout_in, const std::string& kernel,
-                        const py::object& ct_in, const py::object& ci_in, const std::string& debug_out,
-                        const std::string& heatmap_dir, bool quiet) {
+// `options`: every keyword argument but scene and tree, by name (eval_options_list).
+py::tuple evaluate_tree(ScenePtr scene, const PyTree& tree, const py::dict& options) {
   need(scene, "scene");
-  const unsigned width = checked(width_in, "width", kWidthRange);
-  const unsigned threads = checked(threads_in, "threads", kThreadsRange);
-  const uint32_t exact_rays = checked(exact_rays_in, "exact_rays", kExactRaysRange);
-  const std::optional<float> ct = checked_or_none(ct_in, "ct", kCtRange), ci = checked_or_none(ci_in, "ci", kCiRange);
-  // As the CLI checks --debug-out and --heatmap: before any work.
-  check_output_file(debug_out, "debug_out", false);
-  check_output_dir(heatmap_dir, "heatmap_dir");
-  EvalSpec spec;
-  spec.rays = ray_list(rays);
-  if (!heatmap_dir.empty()) add_primary_rays(spec.rays);  // as `bvhlab eval --heatmap`
-  spec.width = width;
-  spec.quiet = quiet;
-  spec.epo = epo;
-  spec.embree_native = embree_native;
-  spec.debug_out = debug_out;
-  spec.exact_rays = exact_rays;
-  spec.camera = parse_camera(camera);
-  spec.layout = layout_in.value_or(tree.layout);
-  spec.kernel = kernel;
-  const Layout layout = Layout::parse(spec.layout);
-  if (layout.config.width != 2) pick_kernel(int(layout.config.width), spec.kernel);
+  EvalRequest r = eval_defaults(EvalReader::Python);
+  // What None leaves: the tree's own layout and SAH costs.
+  r.spec.layout = tree.layout;
+  r.ct = tree.ct;
+  r.ci = tree.ci;
+  for (const auto& [k, v] : options) {
+    const std::string name = py::str(k);
+    const EvalOption* o = nullptr;
+    for (const EvalOption& c : eval_options())
+      if (c.python.name == name) o = &c;
+    if (!o) throw py::type_error("evaluate() got an unexpected keyword argument '" + name + "'");
+    if (v.is_none() && o->python.none) continue;
+    set_eval_option(r, *o, eval_value(*o, v), EvalReader::Python);
+  }
+  check_eval_request(r, EvalReader::Python);
+  EvalSpec& spec = r.spec;
   const std::string what = tree.tree_name.is_string() ? tree.tree_name.get<std::string>() : "tree (" + tree.pipeline + ")";
-  // Labelled as `bvhlab eval` and `bvhlab run` label theirs: a tree file by its stem, a
-  // built tree by its pipeline.
-  if (!heatmap_dir.empty())
-    spec.heatmap = tree.tree_name.is_string()
-                       ? HeatmapSpec{heatmap_dir, std::filesystem::path(what).stem().string(), what, "heatmap_dir", ""}
-                       : HeatmapSpec{heatmap_dir, tree.pipeline, "", "heatmap_dir", ""};
+  if (!spec.heatmap.dir.empty()) name_heatmaps(spec.heatmap, tree.tree_name.is_string() ? what : "", tree.pipeline);
   expect_tree_matches(tree.file, *scene, what);
   EvalResult kept;
   EvalRun run;
   {
     py::gil_scoped_release nogil;
-    run = eval_tree(*scene, tree.file.tree, tree.pipeline, tree.tree_name, spec, threads, ct.value_or(tree.ct),
-                    ci.value_or(tree.ci), &kept);
+    run = eval_tree(*scene, tree.file.tree, tree.pipeline, tree.tree_name, spec, r.threads, r.ct, r.ci, &kept);
   }
   run.throw_if_invalid(what);
   run.throw_if_hits_disagree(scene->name);
@@ -498,20 +544,12 @@ PYBIND11_MODULE(_bvhlab, m) {
         [](const std::string& path, std::shared_ptr<Scene> scene) { return read_tree_file(path, std::move(scene)); },
         py::arg("path"), py::arg("scene"));
   m.def("evaluate",
-        [](std::shared_ptr<Scene> scene, const PyTree* tree, const py::object& rays, const py::object& width,
-           const py::object& threads, bool embree_native, bool epo, const py::object& exact_rays,
-           const std::string& camera, const std::optional<std::string>& layout, const std::string& kernel,
-           const py::object& ct, const py::object& ci, const std::string& debug_out, const std::string& heatmap_dir,
-           bool quiet) {
+        [](std::shared_ptr<Scene> scene, const PyTree* tree, const py::dict& options) {
           if (!tree) throw InputError("tree: expected a bvhlab.Tree, got None");
-          return evaluate_tree(std::move(scene), *tree, rays, width, threads, embree_native, epo, exact_rays, camera, layout,
-                               kernel, ct, ci, debug_out, heatmap_dir, quiet);
+          return evaluate_tree(std::move(scene), *tree, options);
         },
-        py::arg("scene"), py::arg("tree"), py::arg("rays"), py::arg("width"), py::arg("threads"),
-        py::arg("embree_native"), py::arg("epo"), py::arg("exact_rays"), py::arg("camera"), py::arg("layout"),
-        py::arg("kernel"), py::arg("ct"), py::arg("ci"), py::arg("debug_out"), py::arg("heatmap_dir"),
-        py::arg("quiet"));
+        py::arg("scene"), py::arg("tree"), py::arg("options"));
+  m.def("eval_options", &eval_options_list);
   m.def("builders", [] { return to_python(builders_json()); });
   m.def("results_csv", &results_csv_text, py::arg("path"));
-  m.attr("default_exact_rays") = kDefaultExactSample;
 }

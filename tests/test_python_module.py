@@ -155,6 +155,33 @@ def test_evaluate_matches_cli_eval(cli_tree):
     assert image.shape == (32, 32) and image.base is not None
 
 
+def test_evaluate_takes_the_table_of_evaluation_options():
+    """evaluate()'s keyword arguments, defaults and docstring are the table that `bvhlab
+    eval`'s flags come from (measure/eval_options.hpp): each argument that stands for a
+    flag names one `bvhlab eval --help` lists, with the same range."""
+    import inspect
+    table = bvhlab._bvhlab.eval_options()
+    params = list(inspect.signature(bvhlab.evaluate).parameters.values())
+    assert [p.name for p in params] == ["scene", "tree"] + [o["name"] for o in table]
+    assert all(p.kind == p.KEYWORD_ONLY for p in params[2:])
+    assert {p.name: p.default for p in params[2:]} == {o["name"]: o["default"] for o in table}
+    assert params[2].default == ("primary", "diffuse") and {o["name"]: o["default"] for o in table}["embree_native"]
+    help_text = cli("eval", "--help").stdout
+    for o in table:
+        assert f"    {o['name']}" in bvhlab.evaluate.__doc__, o["name"]
+        if o["cli"] is None:
+            assert o["name"] == "quiet"  # the CLI's --quiet is each command's own
+            continue
+        line = next(l for l in help_text.splitlines() if l.strip().startswith(o["cli"] + " ") or l.strip() == o["cli"])
+        if o["type"] in ("count", "number"):
+            lo, hi = o["range"].split("..")
+            assert f"in [{lo} - {hi}]" in line, (o, line)
+    with pytest.raises(TypeError, match=r"^evaluate\(\) got an unexpected keyword argument 'widht'$"):
+        bvhlab.evaluate(None, None, widht=8)
+    with pytest.raises(TypeError, match=r"^evaluate\(\) takes 2 positional arguments but 3 were given$"):
+        bvhlab.evaluate(None, None, ["primary"])
+
+
 def test_wide_layout_traverses_the_collapsed_tree(grid):
     tree = bvhlab.build(grid, "binned_sah", threads=2, layout="bvh4")
     stats = tree.layout_stats

@@ -6,6 +6,7 @@ example). Bad input raises ValueError with the CLI's one-line message; a failed 
 a broken invariant raises RuntimeError. Every path may be a str or a pathlib.Path.
 """
 
+import inspect
 import io
 import numbers
 import os
@@ -99,29 +100,56 @@ class Evaluation(dict):
         self.counts = counts
 
 
-def evaluate(scene, tree, rays=("primary", "diffuse"), width=256, threads=0, embree_native=True, epo=False,
-             exact_rays=_bvhlab.default_exact_rays, camera="framed", layout=None, kernel="", ct=None, ci=None,
-             debug_out="", heatmap_dir=None, quiet=False):
-    """Traces ray sets (a list, or comma-separated text as --rays takes it) through tree,
-    as `bvhlab eval` does with the same options: width primary rays per side, Embree's
-    native BVH beside it unless embree_native=False, EPO when epo, exact_rays rays per set
-    checked exactly, layout defaulting to the tree's own (build(..., layout=...)),
-    kernel "" for the fastest this CPU runs, ct/ci defaulting to the pipeline's (1 and 1
-    for a tree read from a file). width, threads, exact_rays, ct and ci are checked
-    against the ranges of --width, --threads, --exact-rays, --ct and --ci. heatmap_dir:
-    write the primary rays' heatmaps there, as --heatmap does (adds primary to rays).
-    quiet: no warnings about rays that disagree with the reference on stderr (the
-    result still counts them). Returns an Evaluation."""
-    if not isinstance(rays, str):
-        if not hasattr(rays, "__iter__"):
-            raise TypeError(f"rays: expected a list of ray set names or comma-separated text, got {type(rays).__name__}")
-        rays = [_text(r, "rays[]") for r in rays]
-    result, counts = _bvhlab.evaluate(_scene(scene), _tree(tree), rays, width, threads,
-                                      _flag(embree_native, "embree_native"), _flag(epo, "epo"), exact_rays,
-                                      _text(camera, "camera"), _text(layout, "layout", True),
-                                      _text(kernel, "kernel"), ct, ci, os.fspath(debug_out),
-                                      "" if heatmap_dir is None else os.fspath(heatmap_dir), _flag(quiet, "quiet"))
+def _names(value, name, item):
+    """A list of names (each a str), or comma-separated text."""
+    if isinstance(value, str):
+        return value
+    if not hasattr(value, "__iter__"):
+        raise TypeError(f"{name}: expected a list of {item} names or comma-separated text, got {type(value).__name__}")
+    return [_text(v, name + "[]") for v in value]
+
+
+# evaluate()'s keyword arguments: the table of evaluation options (measure/eval_options.hpp)
+# that `bvhlab eval`'s flags and the experiment files' keys come from, in its order, with
+# its defaults and help. Each type is checked here, each number against its range there.
+_EVAL_OPTIONS = _bvhlab.eval_options()
+_EVAL_DEFAULTS = {o["name"]: o["default"] for o in _EVAL_OPTIONS}
+_EVAL_CHECKS = {
+    "names": lambda o, v: _names(v, o["name"], o["item"]),
+    "flag": lambda o, v: _flag(v, o["name"]),
+    "text": lambda o, v: _text(v, o["name"], o["none"]),
+    "path": lambda o, v: None if v is None and o["none"] else os.fspath(v),
+    "count": lambda o, v: v,
+    "number": lambda o, v: v,
+}
+
+
+def evaluate(scene, tree, **options):
+    unknown = [k for k in options if k not in _EVAL_DEFAULTS]
+    if unknown:
+        raise TypeError(f"evaluate() got an unexpected keyword argument '{unknown[0]}'")
+    options = {o["name"]: _EVAL_CHECKS[o["type"]](o, options.get(o["name"], o["default"])) for o in _EVAL_OPTIONS}
+    result, counts = _bvhlab.evaluate(_scene(scene), _tree(tree), options)
     return Evaluation(result, counts)
+
+
+# What help() and inspect show: the options by keyword only, with their defaults.
+evaluate.__signature__ = inspect.Signature(
+    [inspect.Parameter(n, inspect.Parameter.POSITIONAL_OR_KEYWORD) for n in ("scene", "tree")] +
+    [inspect.Parameter(o["name"], inspect.Parameter.KEYWORD_ONLY, default=o["default"]) for o in _EVAL_OPTIONS])
+
+
+def _option_doc(o):
+    range_ = f" [{o['range']}]" if o["type"] in ("count", "number") else ""
+    cli = f" ({o['cli']})" if o["cli"] else ""
+    return f"    {o['name']}{cli}: {o['help']}{range_}"
+
+
+evaluate.__doc__ = "\n".join([
+    "Traces ray sets through tree as `bvhlab eval` does with the same options, and returns an Evaluation.",
+    "Each argument is the option of `bvhlab eval` named beside it, with the same default (but where None",
+    "is taken) and checked against the same range (a ValueError outside it):",
+    ""] + [_option_doc(o) for o in _EVAL_OPTIONS])
 
 
 def _wide(self, layout=None, threads=0):
