@@ -14,6 +14,8 @@ target_compile_definitions(bvhlab_tests PRIVATE BVHLAB_CORPUS_DIR="${CMAKE_CURRE
 add_dependencies(bvhlab_tests bvhlab)
 # Each TEST_CASE becomes a ctest test, so `ctest -j` spreads them over the cores.
 catch_discover_tests(bvhlab_tests PROPERTIES TIMEOUT 900)
+# After the discovered tests (so it sees their names): the longest start first.
+set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${CMAKE_CURRENT_SOURCE_DIR}/test_costs.cmake)
 
 # docs/library.md's example program, built against the libraries as a user's would be
 # and run: it exits 1 if a tree it builds fails its checks.
@@ -37,7 +39,7 @@ set_tests_properties("results.csv read with pandas equals results.json"
 add_test(NAME "heatmaps of eval and plot read with numpy match the result means"
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_heatmaps.py $<TARGET_FILE:bvhlab>
                  ${CMAKE_CURRENT_BINARY_DIR}/scratch_heatmaps)
-set_tests_properties("heatmaps of eval and plot read with numpy match the result means" PROPERTIES TIMEOUT 300)
+set_tests_properties("heatmaps of eval and plot read with numpy match the result means" PROPERTIES TIMEOUT 300 COST 50)
 # plot/plot.py takes the stages' properties and the ray sets' order from --registry
 # (bvhlab builders --json), no stage by its name; needs matplotlib for /usr/bin/python3.
 add_test(NAME "plot reads reference builders, refit passes and ray set order from the registry"
