@@ -52,12 +52,6 @@ using namespace detail;  // the box and bin records of builders/detail/binning.h
 
 constexpr uint32_t kMaxBins = kMaxBinnedSahBins;
 static_assert(kMaxBins <= kMaxBinCount);
-constexpr uint32_t kSmallNodeBins = 8;  // bins_for(): 8 + n/16 below `bins`
-// Nodes at least this big bin in parallel, in chunks of kBinChunk primitives. Both are
-// fixed numbers so that the chunk boundaries, hence the merge order of the partial bins
-// (which decides the sign of a zero in a box), do not depend on the machine.
-constexpr uint32_t kParallelBinMin = 1u << 16;
-constexpr uint32_t kBinChunk = 1u << 14;
 
 class BinnedSplitter {
  public:
@@ -80,7 +74,7 @@ class BinnedSplitter {
     if (n <= 1 || n <= common_.min_leaf_size) return false;
     if (n <= kExactMax) return split_exact(node, left, right);
     BVHLAB_CHECK(!node.in_spare || n >= kParallelBinMin);  // so no leaf is ever in the spare array
-    const uint32_t nb = bins_for(n);
+    const uint32_t nb = bins_for(bins_, n);
     const BinMap map(node.cbounds, nb);
     if (!map.any_axis()) {
       if (n <= common_.max_leaf_size) return false;
@@ -118,25 +112,8 @@ class BinnedSplitter {
     return true;
   }
 
-  // Box and centroid box of [begin, end), in the same arithmetic as the splits use.
-  void range_bounds(uint32_t begin, uint32_t end, Aabb& bounds, Aabb& cbounds, bool in_spare = false) const {
-    const PrimRef* src = in_spare ? spare_ : prims_;
-    Box4 b = Box4::empty(), c = Box4::empty();
-    for (uint32_t i = begin; i < end; ++i) {
-      b.extend(load4(src[i].lo), load4(src[i].hi));
-      const F4 cc = centroid4(src[i]);
-      c.extend(cc, cc);
-    }
-    bounds = b.aabb();
-    cbounds = c.aabb();
-  }
-
  private:
   const PrimRef* data(const Item& node) const { return node.in_spare ? spare_ : prims_; }
-
-  // Fewer bins for fewer primitives (Embree does 4 + n/20): clearing and sweeping the
-  // bins is the cost of a small node, and a few primitives fill few bins anyway.
-  uint32_t bins_for(uint32_t n) const { return std::min(bins_, kSmallNodeBins + n / 16); }
 
   void bin(const Item& node, const BinMap& map, BinSet& out) const {
     const uint32_t n = node.end - node.begin;
@@ -147,7 +124,7 @@ class BinnedSplitter {
       out.add(src, node.begin, node.end, map);
       return;
     }
-    const uint32_t chunks = (n + kBinChunk - 1) / kBinChunk;
+    const uint32_t chunks = bin_chunks(n);
     std::unique_ptr<BinSet[]> partial(new BinSet[chunks]);  // default-init: no zero fill
     par::for_range<uint32_t>(0, chunks, par::kGrainOne, [&](const par::Range<uint32_t>& r) {
       for (uint32_t c = r.begin(); c != r.end(); ++c) {
@@ -174,7 +151,7 @@ class BinnedSplitter {
     const PrimRef* src = data(node);
     PrimRef* dst = node.in_spare ? prims_ : spare_;
     const uint32_t n = node.end - node.begin;
-    const uint32_t chunks = (n + kBinChunk - 1) / kBinChunk;
+    const uint32_t chunks = bin_chunks(n);
     struct ChunkSide {
       uint32_t left;
       Box4 lc, rc;
@@ -268,8 +245,8 @@ class BinnedSplitter {
     right.begin = mid;
     right.end = node.end;
     left.in_spare = right.in_spare = node.in_spare;
-    range_bounds(left.begin, left.end, left.bounds, left.cbounds, left.in_spare);
-    range_bounds(right.begin, right.end, right.bounds, right.cbounds, right.in_spare);
+    range_bounds(data(left), left.begin, left.end, left.bounds, left.cbounds);
+    range_bounds(data(right), right.begin, right.end, right.bounds, right.cbounds);
     return_small_children(left, right);
   }
 
@@ -289,19 +266,14 @@ void build_into(Tree& tree, const BuildInput& in, const BinnedSahConfig& cfg) {
   detail::HugeBuffer<PrimRef> spare;
   if (n >= kParallelBinMin) spare = detail::huge_buffer<PrimRef>(n);
   // Root boxes over fixed chunks merged in order (the same rule as the bins).
-  const uint32_t chunks = (n + kBinChunk - 1) / kBinChunk;
+  const uint32_t chunks = bin_chunks(n);
   std::vector<Aabb> chunk_bounds(chunks), chunk_cbounds(chunks);
   BinnedSplitter s(prims.get(), spare.get(), cfg.common, cfg.bins);
   par::for_range<uint32_t>(0, chunks, par::kGrainOne, [&](const par::Range<uint32_t>& r) {
     for (uint32_t c = r.begin(); c != r.end(); ++c) {
       const uint32_t b = c * kBinChunk, e = std::min(n, b + kBinChunk);
-      for (uint32_t k = b; k < e; ++k) {
-        const Aabb& bb = in.bounds[k];
-        PrimRef& p = prims[k];
-        p.lo[0] = bb.min.x; p.lo[1] = bb.min.y; p.lo[2] = bb.min.z; p.id = k;
-        p.hi[0] = bb.max.x; p.hi[1] = bb.max.y; p.hi[2] = bb.max.z; p.pad = 0;
-      }
-      s.range_bounds(b, e, chunk_bounds[c], chunk_cbounds[c]);
+      for (uint32_t k = b; k < e; ++k) prims[k] = PrimRef::of(in.bounds[k], k);
+      range_bounds(prims.get(), b, e, chunk_bounds[c], chunk_cbounds[c]);
     }
   });
   BinnedSplitter::Item root{0, n, {}, {}, false};

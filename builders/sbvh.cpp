@@ -65,13 +65,8 @@ using namespace detail;  // boxes and bins (detail/binning.hpp), the top-down re
 
 constexpr uint32_t kMaxBins = kMaxSbvhBins;
 static_assert(kMaxBins <= kMaxBinCount);
-constexpr uint32_t kSmallNodeBins = 8;  // bins of a small node: 8 + n/16, as binned_sah
-// Nodes of at least kParallelBinMin references bin (object and spatial) in parallel over
-// chunks of kBinChunk, merged in chunk order, as binned_sah: fixed numbers, so the
-// merge order, hence the tree bytes, are the same at any thread count. Only the top
-// levels are this big; below, the subtrees are the parallelism.
-constexpr uint32_t kParallelBinMin = 1u << 16;
-constexpr uint32_t kBinChunk = 1u << 14;
+// Bins per node (bins_for), the parallel binning's kParallelBinMin and kBinChunk: those
+// of binned_sah (detail/binning.hpp), for object and spatial bins alike.
 
 struct SbvhItem {
   uint32_t begin = 0, end = 0;
@@ -79,8 +74,6 @@ struct SbvhItem {
   Aabb bounds;       // of its references' boxes
   Aabb cbounds;      // of their centroids (centroid4)
 };
-
-inline Box4 box4(const PrimRef& r) { return {load4(r.lo), load4(r.hi)}; }
 
 // The planes of `nb` equal slabs of [lo, hi] on one axis, as floats: pos[0] = lo,
 // pos[nb] = hi, non-decreasing. A reference enters at the slab holding its low end
@@ -180,7 +173,7 @@ class SbvhSplitter {
     if (n <= 1 || n <= common_.min_leaf_size) return false;
     const double area = node.bounds.area();
     if (n <= kExactMax) return split_small(node, area, left, right);
-    const BinMap map(node.cbounds, std::min(cfg_.bins, kSmallNodeBins + n / 16));
+    const BinMap map(node.cbounds, bins_for(cfg_.bins, n));
     ObjectSplit os;
     if (map.any_axis()) os = find_object_split(node, map, area);
     SpatialSplit ss;
@@ -199,17 +192,6 @@ class SbvhSplitter {
     }
     split_middle(node, left, right);
     return true;
-  }
-
-  void range_bounds(uint32_t begin, uint32_t end, Aabb& bounds, Aabb& cbounds) const {
-    Box4 b = Box4::empty(), c = Box4::empty();
-    for (uint32_t i = begin; i < end; ++i) {
-      b.extend(load4(refs_[i].lo), load4(refs_[i].hi));
-      const F4 cc = centroid4(refs_[i]);
-      c.extend(cc, cc);
-    }
-    bounds = b.aabb();
-    cbounds = c.aabb();
   }
 
  private:
@@ -260,12 +242,12 @@ class SbvhSplitter {
     if (n < kParallelBinMin) {
       bins.add(refs_, node.begin, node.end, map);
     } else {
-      std::unique_ptr<BinSet[]> part(new BinSet[chunks_of(n)]);  // default-init: no zero fill
+      std::unique_ptr<BinSet[]> part(new BinSet[bin_chunks(n)]);  // default-init: no zero fill
       par::for_chunks<uint32_t>(n, kBinChunk, [&](uint32_t c, uint32_t b, uint32_t e) {
         part[c].clear(nb);
         part[c].add(refs_, node.begin + b, node.begin + e, map);
       });
-      for (uint32_t c = 0; c < chunks_of(n); ++c) bins.merge(part[c], nb);
+      for (uint32_t c = 0; c < bin_chunks(n); ++c) bins.merge(part[c], nb);
     }
     return best_object_split(bins, map, nb, area, common_);
   }
@@ -327,8 +309,6 @@ class SbvhSplitter {
     }
   }
 
-  static uint32_t chunks_of(uint32_t n) { return (n + kBinChunk - 1) / kBinChunk; }
-
   // Spatial bins of references [begin, end) on one axis, cleared first.
   void bin_spatial(uint32_t begin, uint32_t end, int a, const Slabs& s, SpatialBins& bins) const {
     bins.clear(s.nb);
@@ -339,7 +319,7 @@ class SbvhSplitter {
       ++bins.enter[first];
       ++bins.leave[last];
       if (first == last)
-        bins.box[first].extend(box4(r));
+        bins.box[first].extend(Box4::of(r));
       else
         chop(r, a, s, first, last, bins);
     }
@@ -347,12 +327,12 @@ class SbvhSplitter {
 
   SpatialSplit find_spatial_split(const Item& node, double area) const {
     const uint32_t n = node.end - node.begin;
-    const uint32_t nb = std::min(cfg_.spatial_bins, kSmallNodeBins + n / 16);
+    const uint32_t nb = bins_for(cfg_.spatial_bins, n);
     const uint64_t room = uint64_t(node.cap) - node.begin;
     SpatialSplit best;
     SpatialBins bins;
     std::unique_ptr<SpatialBins[]> part;  // per chunk, for big nodes
-    if (n >= kParallelBinMin) part.reset(new SpatialBins[chunks_of(n)]);
+    if (n >= kParallelBinMin) part.reset(new SpatialBins[bin_chunks(n)]);
     double right_area[kMaxBins];
     uint32_t right_count[kMaxBins];
     for (int a = 0; a < 3; ++a) {
@@ -365,7 +345,7 @@ class SbvhSplitter {
           bin_spatial(node.begin + b, node.begin + e, a, s, part[c]);
         });
         bins.clear(nb);
-        for (uint32_t c = 0; c < chunks_of(n); ++c) bins.merge(part[c], nb);
+        for (uint32_t c = 0; c < bin_chunks(n); ++c) bins.merge(part[c], nb);
       }
       Box4 box = Box4::empty();
       uint32_t cnt = 0;
@@ -417,7 +397,7 @@ class SbvhSplitter {
   bool split_spatial(const Item& node, const SpatialSplit& ss, Item& left, Item& right) const {
     const uint32_t n = node.end - node.begin;
     const int axis = ss.axis;
-    const Slabs s(node.bounds.min[axis], node.bounds.max[axis], std::min(cfg_.spatial_bins, kSmallNodeBins + n / 16));
+    const Slabs s(node.bounds.min[axis], node.bounds.max[axis], bins_for(cfg_.spatial_bins, n));
     BVHLAB_CHECK(s.pos[ss.plane] == ss.pos);
     // The sides are built out of place and copied back over the node's range. Nodes up
     // to kScratchMax, nearly all the splits, use buffers kept per thread, so a split
@@ -437,13 +417,13 @@ class SbvhSplitter {
     auto to_left = [&](const PrimRef& p) {
       lout.push_back(p);
       const F4 c = centroid4(p);
-      lb.extend(box4(p));
+      lb.extend(Box4::of(p));
       lc.extend(c, c);
     };
     auto to_right = [&](const PrimRef& p) {
       rout.push_back(p);
       const F4 c = centroid4(p);
-      rb.extend(box4(p));
+      rb.extend(Box4::of(p));
       rc.extend(c, c);
     };
     // Unsplitting (section 4.4) against the children as the binning saw them,
@@ -483,7 +463,7 @@ class SbvhSplitter {
         --n1;
         continue;
       }
-      const Box4 whole = box4(r);
+      const Box4 whole = Box4::of(r);
       const double a1 = area_of(b1), a2 = area_of(b2);
       Box4 u1 = b1, u2 = b2;
       u1.extend(whole);
@@ -538,8 +518,8 @@ class SbvhSplitter {
     place(node, nl, nr, left, right);
     if (right.begin != node.begin + nl)
       std::memmove(refs_ + right.begin, refs_ + node.begin + nl, size_t(nr) * sizeof(PrimRef));
-    range_bounds(left.begin, left.end, left.bounds, left.cbounds);
-    range_bounds(right.begin, right.end, right.bounds, right.cbounds);
+    range_bounds(refs_, left.begin, left.end, left.bounds, left.cbounds);
+    range_bounds(refs_, right.begin, right.end, right.bounds, right.cbounds);
   }
 
   PrimRef* refs_;
@@ -553,15 +533,9 @@ class SbvhSplitter {
 void build_into(Tree& tree, const BuildInput& in, const SbvhConfig& cfg, uint32_t capacity) {
   const uint32_t n = in.size();
   HugeBuffer<PrimRef> refs = huge_buffer<PrimRef>(capacity);
-  for (uint32_t k = 0; k < n; ++k) {
-    const Aabb& b = in.bounds[k];
-    PrimRef& p = refs[k];
-    p.lo[0] = b.min.x; p.lo[1] = b.min.y; p.lo[2] = b.min.z; p.id = k;
-    p.hi[0] = b.max.x; p.hi[1] = b.max.y; p.hi[2] = b.max.z; p.pad = 0;
-  }
-  SbvhSplitter probe(refs.get(), *in.scene, in, cfg, 0.0);
+  for (uint32_t k = 0; k < n; ++k) refs[k] = PrimRef::of(in.bounds[k], k);
   SbvhItem root{0, n, capacity, {}, {}};
-  probe.range_bounds(0, n, root.bounds, root.cbounds);
+  range_bounds(refs.get(), 0, n, root.bounds, root.cbounds);
   const SbvhSplitter s(refs.get(), *in.scene, in, cfg, double(cfg.alpha) * root.bounds.area());
   build_top_down(s, root, tree.nodes);
 

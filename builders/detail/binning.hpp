@@ -23,6 +23,22 @@ namespace bvhlab::detail {
 // The most bins of any axis in one BinSet.
 inline constexpr uint32_t kMaxBinCount = 256;
 
+// Bins of a node of n primitives when a builder asks for `bins`: fewer for fewer
+// primitives (Embree does 4 + n/20), since clearing and sweeping the bins is the cost
+// of a small node, and a few primitives fill few bins anyway.
+inline constexpr uint32_t kSmallNodeBins = 8;
+inline uint32_t bins_for(uint32_t bins, uint32_t n) { return std::min(bins, kSmallNodeBins + n / 16); }
+
+// Nodes of at least kParallelBinMin primitives bin (and binned_sah's partition) in
+// parallel over chunks of kBinChunk, merged in chunk order. Both are fixed numbers so
+// that the chunk boundaries, hence the merge order of the partial bins (which decides
+// the sign of a zero in a box), and so the tree bytes, do not depend on the machine or
+// the thread count. Only the top levels are this big; below, subtrees are the
+// parallelism.
+inline constexpr uint32_t kParallelBinMin = 1u << 16;
+inline constexpr uint32_t kBinChunk = 1u << 14;
+inline uint32_t bin_chunks(uint32_t n) { return (n + kBinChunk - 1) / kBinChunk; }
+
 // 4-wide float box math; lane 3 carries garbage (the record's index) and is ignored.
 #if defined(__SSE2__)
 struct F4 {
@@ -84,6 +100,10 @@ struct alignas(32) PrimRef {
   uint32_t id;  // local index into BuildInput
   float hi[3];
   uint32_t pad;
+
+  static PrimRef of(const Aabb& b, uint32_t id) {
+    return {{b.min.x, b.min.y, b.min.z}, id, {b.max.x, b.max.y, b.max.z}, 0};
+  }
 };
 static_assert(sizeof(PrimRef) == 32);
 static_assert(std::is_trivially_default_constructible_v<PrimRef>);
@@ -100,12 +120,26 @@ struct Box4 {
     return Aabb{Vec3(l[0], l[1], l[2]), Vec3(h[0], h[1], h[2])};
   }
   static Box4 of(const Aabb& b) { return {set4(b.min.x, b.min.y, b.min.z), set4(b.max.x, b.max.y, b.max.z)}; }
+  static Box4 of(const PrimRef& p) { return {load4(p.lo), load4(p.hi)}; }
 };
 
 // Halves added rather than the sum halved: no overflow for coordinates near FLT_MAX.
 inline F4 centroid4(const PrimRef& p) {
   const F4 half = splat4(0.5f);
   return add4(mul4(load4(p.lo), half), mul4(load4(p.hi), half));
+}
+
+// The box and the centroid box of p[begin, end), in the arithmetic of the splits
+// (centroid4, Box4), so that a node's boxes are the ones its splits would compute.
+inline void range_bounds(const PrimRef* p, uint32_t begin, uint32_t end, Aabb& bounds, Aabb& cbounds) {
+  Box4 b = Box4::empty(), c = Box4::empty();
+  for (uint32_t i = begin; i < end; ++i) {
+    b.extend(Box4::of(p[i]));
+    const F4 cc = centroid4(p[i]);
+    c.extend(cc, cc);
+  }
+  bounds = b.aabb();
+  cbounds = c.aabb();
 }
 
 // Maps a centroid to a bin per axis. Binning and partitioning both go through bin_of(),

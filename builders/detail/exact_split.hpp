@@ -32,7 +32,7 @@ inline void find_exact_split(const PrimRef* p, uint32_t n, double area, const Co
     float cc[4];
     store4(cc, centroid4(p[i]));
     for (int a = 0; a < 3; ++a) c[a][i] = cc[a];
-    s.box[i] = {load4(p[i].lo), load4(p[i].hi)};
+    s.box[i] = Box4::of(p[i]);
   }
   for (int a = 0; a < 3; ++a) {
     uint8_t* o = s.order[a];
