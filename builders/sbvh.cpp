@@ -226,10 +226,10 @@ class SbvhSplitter {
   }
 
   static double overlap_area(const Box4& a, const Box4& b) {
-    const Box4 o{max4(a.lo, b.lo), min4(a.hi, b.hi)};
+    const Box4 o{L4::max(a.lo, b.lo), L4::min(a.hi, b.hi)};
     float l[4], h[4];
-    store4(l, o.lo);
-    store4(h, o.hi);
+    L4::storeu(l, o.lo);
+    L4::storeu(h, o.hi);
     if (!(l[0] <= h[0] && l[1] <= h[1] && l[2] <= h[2])) return 0.0;
     return area_of(o);
   }
@@ -268,18 +268,20 @@ class SbvhSplitter {
   // rounded outward.
   void chop(const PrimRef& r, int axis, const Slabs& s, uint32_t first, uint32_t last, SpatialBins& bins) const {
     const Triangle& t = triangle(r);
-    const F4 v[3] = {set4(t.v0.x, t.v0.y, t.v0.z), set4(t.v1.x, t.v1.y, t.v1.z), set4(t.v2.x, t.v2.y, t.v2.z)};
+    const F4 v[3] = {L4::set(t.v0.x, t.v0.y, t.v0.z, 0.f), L4::set(t.v1.x, t.v1.y, t.v1.z, 0.f),
+                     L4::set(t.v2.x, t.v2.y, t.v2.z, 0.f)};
     const float x[3] = {t.v0[axis], t.v1[axis], t.v2[axis]};
     // Corners in order along the axis, so each slab takes the next ones.
     int o[3] = {0, 1, 2};
     if (x[o[1]] < x[o[0]]) std::swap(o[0], o[1]);
     if (x[o[2]] < x[o[1]]) std::swap(o[1], o[2]);
     if (x[o[1]] < x[o[0]]) std::swap(o[0], o[1]);
-    const F4 rlo = load4(r.lo), rhi = load4(r.hi);
+    const F4 rlo = L4::load(r.lo), rhi = L4::load(r.hi);
     // The slab's planes in the axis lane, no bound in the others; built in registers (a
     // scalar store into an array then read 4 wide stalled on store forwarding).
-    const F4 lane = lane_mask4(axis);
-    const F4 no_lo = splat4(-std::numeric_limits<float>::infinity()), no_hi = splat4(std::numeric_limits<float>::infinity());
+    const L4::I lane = L4::lane_mask(axis);
+    const F4 no_lo = L4::splat(-std::numeric_limits<float>::infinity());
+    const F4 no_hi = L4::splat(std::numeric_limits<float>::infinity());
     Box4 below = Box4::empty();  // crossings of the slab's lower plane
     int next = 0;                // corners o[0 .. next) lie strictly below the current slab
     for (uint32_t k = first; k <= last; ++k) {
@@ -291,7 +293,7 @@ class SbvhSplitter {
           // Float differences of floats have the exact sign: the straddle test is exact.
           const float da = x[e] - pos, db = x[b] - pos;
           if ((da < 0.f && db > 0.f) || (da > 0.f && db < 0.f)) {
-            const F4 c = add4(v[e], mul4(sub4(v[b], v[e]), splat4(da / (da - db))));
+            const F4 c = v[e] + (v[b] - v[e]) * L4::splat(da / (da - db));
             above.extend(c, c);
           }
         }
@@ -303,8 +305,8 @@ class SbvhSplitter {
         for (int i = next; i < 3; ++i) piece.extend(v[o[i]], v[o[i]]);
       }
       below = above;
-      const Box4 cut{max4(max4(piece.lo, rlo), select4(lane, splat4(s.pos[k]), no_lo)),
-                     min4(min4(piece.hi, rhi), select4(lane, splat4(s.pos[k + 1]), no_hi))};
+      const Box4 cut{L4::max(L4::max(piece.lo, rlo), L4::select(lane, L4::splat(s.pos[k]), no_lo)),
+                     L4::min(L4::min(piece.hi, rhi), L4::select(lane, L4::splat(s.pos[k + 1]), no_hi))};
       if (le3(cut.lo, cut.hi)) bins.box[k].extend(cut);
     }
   }

@@ -7,16 +7,12 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
-#include <cstring>
 #include <limits>
 #include <type_traits>
 
-#if defined(__SSE2__)
-#include <emmintrin.h>
-#endif
-
 #include "builders/detail/sah_split.hpp"
 #include "core/geometry.hpp"
+#include "core/simd.hpp"
 
 namespace bvhlab::detail {
 
@@ -39,60 +35,13 @@ inline constexpr uint32_t kParallelBinMin = 1u << 16;
 inline constexpr uint32_t kBinChunk = 1u << 14;
 inline uint32_t bin_chunks(uint32_t n) { return (n + kBinChunk - 1) / kBinChunk; }
 
-// 4-wide float box math; lane 3 carries garbage (the record's index) and is ignored.
-#if defined(__SSE2__)
-struct F4 {
-  __m128 v;
-};
-inline F4 load4(const float* p) { return {_mm_load_ps(p)}; }
-inline F4 set4(float x, float y, float z) { return {_mm_setr_ps(x, y, z, 0.f)}; }
-inline F4 splat4(float s) { return {_mm_set1_ps(s)}; }
-inline F4 min4(F4 a, F4 b) { return {_mm_min_ps(a.v, b.v)}; }
-inline F4 max4(F4 a, F4 b) { return {_mm_max_ps(a.v, b.v)}; }
-inline F4 add4(F4 a, F4 b) { return {_mm_add_ps(a.v, b.v)}; }
-inline F4 sub4(F4 a, F4 b) { return {_mm_sub_ps(a.v, b.v)}; }
-inline F4 mul4(F4 a, F4 b) { return {_mm_mul_ps(a.v, b.v)}; }
-inline void store4(float* p, F4 a) { _mm_storeu_ps(p, a.v); }
-inline void trunc4(F4 a, int32_t* out) { _mm_storeu_si128(reinterpret_cast<__m128i*>(out), _mm_cvttps_epi32(a.v)); }
-// All lanes set in `lane` (0..3), the others clear; select4 takes a where the mask is set.
-inline F4 lane_mask4(int lane) {
-  return {_mm_castsi128_ps(_mm_setr_epi32(lane == 0 ? -1 : 0, lane == 1 ? -1 : 0, lane == 2 ? -1 : 0, lane == 3 ? -1 : 0))};
-}
-inline F4 select4(F4 mask, F4 a, F4 b) { return {_mm_or_ps(_mm_and_ps(mask.v, a.v), _mm_andnot_ps(mask.v, b.v))}; }
+// The 4-wide box math is core/simd.hpp's Lanes4; lane 3 carries garbage (the record's
+// index) and is ignored.
+using simd::F4;
+using L4 = simd::Lanes4;
+
 // a <= b in lanes 0..2 (a box with lo a, hi b is not empty); false where either is NaN.
-inline bool le3(F4 a, F4 b) { return (_mm_movemask_ps(_mm_cmple_ps(a.v, b.v)) & 7) == 7; }
-#else
-struct F4 {
-  float v[4];
-};
-inline F4 load4(const float* p) { return {{p[0], p[1], p[2], p[3]}}; }
-inline F4 set4(float x, float y, float z) { return {{x, y, z, 0.f}}; }
-inline F4 splat4(float s) { return {{s, s, s, s}}; }
-#define BVHLAB_F4_OP(name, expr)                    \
-  inline F4 name(F4 a, F4 b) {                      \
-    F4 r;                                           \
-    for (int i = 0; i < 4; ++i) r.v[i] = (expr);    \
-    return r;                                       \
-  }
-BVHLAB_F4_OP(min4, b.v[i] < a.v[i] ? b.v[i] : a.v[i])
-BVHLAB_F4_OP(max4, b.v[i] > a.v[i] ? b.v[i] : a.v[i])
-BVHLAB_F4_OP(add4, a.v[i] + b.v[i])
-BVHLAB_F4_OP(sub4, a.v[i] - b.v[i])
-BVHLAB_F4_OP(mul4, a.v[i] * b.v[i])
-#undef BVHLAB_F4_OP
-inline void store4(float* p, F4 a) { std::memcpy(p, a.v, sizeof a.v); }
-inline void trunc4(F4 a, int32_t* out) {
-  for (int i = 0; i < 4; ++i) out[i] = a.v[i] >= 2147483520.f ? INT32_MAX : static_cast<int32_t>(a.v[i]);
-}
-// The mask is a lane index here: the portable path has no bit masks.
-inline F4 lane_mask4(int lane) { return {{float(lane), 0.f, 0.f, 0.f}}; }
-inline F4 select4(F4 mask, F4 a, F4 b) {
-  F4 r = b;
-  r.v[int(mask.v[0])] = a.v[int(mask.v[0])];
-  return r;
-}
-inline bool le3(F4 a, F4 b) { return a.v[0] <= b.v[0] && a.v[1] <= b.v[1] && a.v[2] <= b.v[2]; }
-#endif
+inline bool le3(F4 a, F4 b) { return (L4::le_mask(a, b) & 7u) == 7u; }
 
 // Trivially constructible, so the 1.4M-record array is never zero-filled.
 struct alignas(32) PrimRef {
@@ -110,23 +59,23 @@ static_assert(std::is_trivially_default_constructible_v<PrimRef>);
 
 struct Box4 {
   F4 lo, hi;
-  static Box4 empty() { return {splat4(std::numeric_limits<float>::infinity()), splat4(-std::numeric_limits<float>::infinity())}; }
-  void extend(F4 l, F4 h) { lo = min4(lo, l); hi = max4(hi, h); }
+  static Box4 empty() { return {L4::splat(std::numeric_limits<float>::infinity()), L4::splat(-std::numeric_limits<float>::infinity())}; }
+  void extend(F4 l, F4 h) { lo = L4::min(lo, l); hi = L4::max(hi, h); }
   void extend(const Box4& b) { extend(b.lo, b.hi); }
   Aabb aabb() const {
     float l[4], h[4];
-    store4(l, lo);
-    store4(h, hi);
+    L4::storeu(l, lo);
+    L4::storeu(h, hi);
     return Aabb{Vec3(l[0], l[1], l[2]), Vec3(h[0], h[1], h[2])};
   }
-  static Box4 of(const Aabb& b) { return {set4(b.min.x, b.min.y, b.min.z), set4(b.max.x, b.max.y, b.max.z)}; }
-  static Box4 of(const PrimRef& p) { return {load4(p.lo), load4(p.hi)}; }
+  static Box4 of(const Aabb& b) { return {L4::set(b.min.x, b.min.y, b.min.z, 0.f), L4::set(b.max.x, b.max.y, b.max.z, 0.f)}; }
+  static Box4 of(const PrimRef& p) { return {L4::load(p.lo), L4::load(p.hi)}; }
 };
 
 // Halves added rather than the sum halved: no overflow for coordinates near FLT_MAX.
 inline F4 centroid4(const PrimRef& p) {
-  const F4 half = splat4(0.5f);
-  return add4(mul4(load4(p.lo), half), mul4(load4(p.hi), half));
+  const F4 half = L4::splat(0.5f);
+  return L4::load(p.lo) * half + L4::load(p.hi) * half;
 }
 
 // The box and the centroid box of p[begin, end), in the arithmetic of the splits
@@ -158,19 +107,19 @@ struct BinMap {
       axis_ok[a] = extent > 0.f && std::isfinite(sc);
       s[a] = axis_ok[a] ? sc : 0.f;
     }
-    origin = set4(cb.min.x, cb.min.y, cb.min.z);
-    scale = set4(s[0], s[1], s[2]);
+    origin = L4::set(cb.min.x, cb.min.y, cb.min.z, 0.f);
+    scale = L4::set(s[0], s[1], s[2], 0.f);
   }
   bool any_axis() const { return axis_ok[0] || axis_ok[1] || axis_ok[2]; }
   void bin_of(F4 c, int32_t out[4]) const {
-    trunc4(mul4(sub4(c, origin), scale), out);
+    L4::storeu(out, L4::trunc((c - origin) * scale));
     for (int a = 0; a < 3; ++a) out[a] = std::clamp(out[a], 0, last);
   }
   // bin_of(c)[axis] < split for 1 <= split <= last, without the clamps: a bin below 0
   // is below split either way, one above last is not (the partitions' test).
   bool left_of(F4 c, int axis, int32_t split) const {
     int32_t k[4];
-    trunc4(mul4(sub4(c, origin), scale), k);
+    L4::storeu(k, L4::trunc((c - origin) * scale));
     return k[axis] < split;
   }
 };
@@ -220,7 +169,7 @@ struct BinSet {
     int32_t k[4];
     for (uint32_t i = begin; i < end; ++i) {
       const PrimRef& p = prims[i];
-      const F4 lo = load4(p.lo), hi = load4(p.hi);
+      const F4 lo = L4::load(p.lo), hi = L4::load(p.hi);
       map.bin_of(centroid4(p), k);
       for (int a = 0; a < 3; ++a) {
         box[a][k[a]].extend(lo, hi);
@@ -241,8 +190,8 @@ static_assert(std::is_trivially_default_constructible_v<BinSet>, "BinSet must no
 
 inline double area_of(const Box4& b) {
   float l[4], h[4];
-  store4(l, b.lo);
-  store4(h, b.hi);
+  L4::storeu(l, b.lo);
+  L4::storeu(h, b.hi);
   return surface_area(double(h[0]) - l[0], double(h[1]) - l[1], double(h[2]) - l[2]);
 }
 

@@ -30,7 +30,7 @@ inline void find_exact_split(const PrimRef* p, uint32_t n, double area, const Co
   float c[3][kExactMax];
   for (uint32_t i = 0; i < n; ++i) {
     float cc[4];
-    store4(cc, centroid4(p[i]));
+    L4::storeu(cc, centroid4(p[i]));
     for (int a = 0; a < 3; ++a) c[a][i] = cc[a];
     s.box[i] = Box4::of(p[i]);
   }
