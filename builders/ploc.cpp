@@ -41,7 +41,6 @@
 #include <algorithm>
 #include <array>
 #include <bit>
-#include <cstring>
 #include <limits>
 #include <vector>
 
@@ -52,6 +51,7 @@
 #include "builders/ploc.hpp"
 #include "core/error.hpp"
 #include "core/parallel.hpp"
+#include "core/simd.hpp"
 
 namespace bvhlab {
 namespace {
@@ -89,27 +89,13 @@ inline double area(const PodBox& b) {
   return surface_area(double(b.hi[0]) - b.lo[0], double(b.hi[1]) - b.lo[1], double(b.hi[2]) - b.lo[2]);
 }
 
-// The neighbour search runs on 4 lanes at a time (GCC vector extensions: SSE2, the
-// x86-64 baseline, so no dispatch; 16-byte vectors pass in registers everywhere). It was 90% of the build with a scalar search in
+// The neighbour search runs on 4 lanes at a time (core/simd.hpp's Lanes4: SSE2, the
+// x86-64 baseline, so no dispatch). It was 90% of the build with a scalar search in
 // double, one branchy min per candidate.
-constexpr uint32_t kLanes = 4;
-using F8 = float __attribute__((vector_size(4 * kLanes)));
-using I8 = int32_t __attribute__((vector_size(4 * kLanes)));
-
-inline F8 splat(float x) { return F8{} + x; }
-inline I8 splat(int32_t x) { return I8{} + x; }
-inline F8 load(const float* p) {
-  F8 v;
-  std::memcpy(&v, p, sizeof v);
-  return v;
-}
-inline I8 load(const int32_t* p) {
-  I8 v;
-  std::memcpy(&v, p, sizeof v);
-  return v;
-}
-inline F8 vmin(F8 a, F8 b) { return a < b ? a : b; }
-inline F8 vmax(F8 a, F8 b) { return a > b ? a : b; }
+using L4 = simd::Lanes4;
+using simd::F4;
+using simd::I4;
+constexpr uint32_t kLanes = L4::N;
 
 // The cluster array's boxes as six planes of floats (lo x y z, hi x y z), padded on
 // both sides so that a window's loads stay inside the allocation; lanes beyond the
@@ -178,30 +164,28 @@ class Window {
 
   uint32_t nearest(const SoaBoxes& b, uint32_t c, uint32_t i) const {
     const float* p[6];
-    F8 own[6];
+    F4 own[6];
     for (int k = 0; k < 6; ++k) {
       p[k] = b.plane(k);
-      own[k] = splat(p[k][i]);
+      own[k] = L4::splat(p[k][i]);
     }
     const int32_t keep = int32_t(0x7fffffffu & ~rank_mask_);
-    const I8 iota = {0, 1, 2, 3};
-    const I8 count = splat(int32_t(c));
-    I8 best = splat(kExcluded);
+    const I4 iota = {0, 1, 2, 3};
+    const I4 count = L4::splat(int32_t(c));
+    I4 best = L4::splat(kExcluded);
     auto scan = [&](int64_t j0, const int32_t* ranks) {
       for (uint32_t blk = 0; blk < blocks_; ++blk, j0 += kLanes) {
-        F8 e[3];
+        F4 e[3];
         for (int k = 0; k < 3; ++k) {
-          e[k] = vmax(own[k + 3], load(p[k + 3] + j0)) - vmin(own[k], load(p[k] + j0));
+          e[k] = L4::max(own[k + 3], L4::loadu(p[k + 3] + j0)) - L4::min(own[k], L4::loadu(p[k] + j0));
           // A difference of finite floats may overflow; inf * 0 would be a NaN.
-          e[k] = vmin(e[k], splat(std::numeric_limits<float>::max()));
+          e[k] = L4::min(e[k], L4::splat(std::numeric_limits<float>::max()));
         }
-        const F8 half_area = e[0] * e[1] + e[1] * e[2] + e[2] * e[0];
-        I8 key;
-        std::memcpy(&key, &half_area, sizeof key);
-        key = (key & keep) | load(ranks + blk * kLanes);
-        const I8 j = splat(int32_t(j0)) + iota;
+        const F4 half_area = e[0] * e[1] + e[1] * e[2] + e[2] * e[0];
+        I4 key = (L4::bits(half_area) & keep) | L4::loadu(ranks + blk * kLanes);
+        const I4 j = L4::splat(int32_t(j0)) + iota;
         key |= ((j < 0) | (j >= count)) & kExcluded;
-        best = key < best ? key : best;
+        best = L4::min(key, best);
       }
     };
     scan(int64_t(i) - r_, left_[i & 1].data());
