@@ -1,57 +1,27 @@
-// The SIMD lane policy of wide_lanes.hpp for 128-bit (SSE) and 256-bit (AVX2, AVX-512)
-// registers: the register width picks the instructions, Mask::le how a comparison
-// becomes a bit mask (movemask, or AVX-512's mask registers). Leaves are tested four triangles at a time
-// (tri4_sse.hpp). Included after the kernel's target pragma; a kernel instantiates only
-// its own register width, so the SSE file emits no AVX instruction. No include guard.
+// The 8-lane policy of core/simd.hpp's vocabulary for the AVX2 and AVX-512 kernels: a
+// 256-bit register of floats, with core's Lanes4 names and meanings (splat, load,
+// store, min, max, le_mask; + - * are __m256's own operators). It lives here, not in
+// core/simd.hpp, because its instructions exist only inside a kernel's
+// `#pragma GCC target` and its functions have to be that kernel's own copies (this
+// anonymous namespace): a shared copy with external linkage could be the AVX-512
+// kernel's, handed by the linker to a CPU with AVX2 alone; and 256-bit vectors passed
+// by value outside such a region change the ABI. Mask::le is how a comparison becomes
+// a bit mask (movemask, or AVX-512's mask registers).
+// Included after the kernel's target pragma; no include guard.
 #include <immintrin.h>
 
 namespace {
 
-// The register of a width, by specialisation: a vector type given as a template
-// argument loses its attributes (GCC's -Wignored-attributes), a member typedef keeps them.
-template <int kBits>
-struct Register;
-template <>
-struct Register<128> {
-  using type = __m128;
-};
-template <>
-struct Register<256> {
-  using type = __m256;
-};
-
-template <int kBits, class Mask>
-struct SimdLanes {
-  using V = typename Register<kBits>::type;
-  static constexpr bool kWide = kBits == 256;
-  static constexpr int N = kWide ? 8 : 4;
-  static V set1(float x) {
-    if constexpr (kWide) return _mm256_set1_ps(x); else return _mm_set1_ps(x);
-  }
-  static V load(const float* p) {
-    if constexpr (kWide) return _mm256_load_ps(p); else return _mm_load_ps(p);
-  }
-  static V sub(V a, V b) {
-    if constexpr (kWide) return _mm256_sub_ps(a, b); else return _mm_sub_ps(a, b);
-  }
-  static V mul(V a, V b) {
-    if constexpr (kWide) return _mm256_mul_ps(a, b); else return _mm_mul_ps(a, b);
-  }
-  static V max(V a, V b) {  // a > b ? a : b
-    if constexpr (kWide) return _mm256_max_ps(a, b); else return _mm_max_ps(a, b);
-  }
-  static V min(V a, V b) {  // a < b ? a : b
-    if constexpr (kWide) return _mm256_min_ps(a, b); else return _mm_min_ps(a, b);
-  }
-  static void store(float* p, V a) {
-    if constexpr (kWide) _mm256_store_ps(p, a); else _mm_store_ps(p, a);
-  }
+template <class Mask>
+struct Lanes8 {
+  using V = __m256;
+  static constexpr int N = 8;
+  static V splat(float x) { return _mm256_set1_ps(x); }
+  static V load(const float* p) { return _mm256_load_ps(p); }
+  static void store(float* p, V a) { _mm256_store_ps(p, a); }
+  static V min(V a, V b) { return _mm256_min_ps(a, b); }  // a < b ? a : b
+  static V max(V a, V b) { return _mm256_max_ps(a, b); }  // a > b ? a : b
   static uint32_t le_mask(V a, V b) { return Mask::le(a, b); }
-  static constexpr bool kPacks = true;
-  template <bool AnyHit>
-  static bool leaf(const bvhlab::TrianglePack4& p, uint32_t n, const bvhlab::RayPrecomp& r, bvhlab::Hit& best) {
-    return test_pack4<AnyHit>(p, n, r, best);
-  }
 };
 
 }  // namespace

@@ -1,11 +1,11 @@
-// Four triangles of a TrianglePack4 against one ray with SSE: the watertight test of
-// traversal/intersect.hpp (Woop, Benthin, Wald 2013) lane by lane, with the same
-// operations in the same order (no fused multiply-add, an IEEE division), so every
-// accepted t, u and v has the bits of the scalar test. A lane whose edge function is
-// exactly 0, or whose sums are not finite, is handed to the scalar test, which has the
-// double-precision fallback. Included after the kernel's target pragma, inside its
-// anonymous namespace use; no include guard.
-#include <immintrin.h>
+// Four triangles of a TrianglePack4 against one ray, four lanes at a time (core/simd.hpp's
+// Lanes4, SSE): the watertight test of traversal/intersect.hpp (Woop, Benthin, Wald
+// 2013) lane by lane, with the same operations in the same order (no fused
+// multiply-add, an IEEE division), so every accepted t, u and v has the bits of the
+// scalar test. A lane whose edge function is exactly 0, or whose sums are not finite,
+// is handed to the scalar test, which has the double-precision fallback. Included after
+// the kernel's target pragma, inside its anonymous namespace use; no include guard.
+#include "core/simd.hpp"
 
 namespace {
 
@@ -15,49 +15,48 @@ template <bool AnyHit>
 inline bool test_pack4(const bvhlab::TrianglePack4& p, uint32_t count, const bvhlab::RayPrecomp& r,
                        bvhlab::Hit& best) {
   using namespace bvhlab;
+  using L = simd::Lanes4;
+  using F4 = simd::F4;
   const int kx = r.kx, ky = r.ky, kz = r.kz;
-  const __m128 ox = _mm_set1_ps(r.org[kx]), oy = _mm_set1_ps(r.org[ky]), oz = _mm_set1_ps(r.org[kz]);
-  const __m128 sx = _mm_set1_ps(r.sx), sy = _mm_set1_ps(r.sy), sz = _mm_set1_ps(r.sz);
-  const __m128 az = _mm_sub_ps(_mm_load_ps(p.v[0 + kz]), oz);
-  const __m128 bz = _mm_sub_ps(_mm_load_ps(p.v[3 + kz]), oz);
-  const __m128 cz = _mm_sub_ps(_mm_load_ps(p.v[6 + kz]), oz);
-  const __m128 ax = _mm_sub_ps(_mm_sub_ps(_mm_load_ps(p.v[0 + kx]), ox), _mm_mul_ps(sx, az));
-  const __m128 ay = _mm_sub_ps(_mm_sub_ps(_mm_load_ps(p.v[0 + ky]), oy), _mm_mul_ps(sy, az));
-  const __m128 bx = _mm_sub_ps(_mm_sub_ps(_mm_load_ps(p.v[3 + kx]), ox), _mm_mul_ps(sx, bz));
-  const __m128 by = _mm_sub_ps(_mm_sub_ps(_mm_load_ps(p.v[3 + ky]), oy), _mm_mul_ps(sy, bz));
-  const __m128 cx = _mm_sub_ps(_mm_sub_ps(_mm_load_ps(p.v[6 + kx]), ox), _mm_mul_ps(sx, cz));
-  const __m128 cy = _mm_sub_ps(_mm_sub_ps(_mm_load_ps(p.v[6 + ky]), oy), _mm_mul_ps(sy, cz));
-  const __m128 u = _mm_sub_ps(_mm_mul_ps(cx, by), _mm_mul_ps(cy, bx));
-  const __m128 v = _mm_sub_ps(_mm_mul_ps(ax, cy), _mm_mul_ps(ay, cx));
-  const __m128 w = _mm_sub_ps(_mm_mul_ps(bx, ay), _mm_mul_ps(by, ax));
-  const __m128 zero = _mm_setzero_ps();
+  const F4 ox = L::splat(r.org[kx]), oy = L::splat(r.org[ky]), oz = L::splat(r.org[kz]);
+  const F4 sx = L::splat(r.sx), sy = L::splat(r.sy), sz = L::splat(r.sz);
+  const F4 az = L::load(p.v[0 + kz]) - oz;
+  const F4 bz = L::load(p.v[3 + kz]) - oz;
+  const F4 cz = L::load(p.v[6 + kz]) - oz;
+  const F4 ax = (L::load(p.v[0 + kx]) - ox) - sx * az;
+  const F4 ay = (L::load(p.v[0 + ky]) - oy) - sy * az;
+  const F4 bx = (L::load(p.v[3 + kx]) - ox) - sx * bz;
+  const F4 by = (L::load(p.v[3 + ky]) - oy) - sy * bz;
+  const F4 cx = (L::load(p.v[6 + kx]) - ox) - sx * cz;
+  const F4 cy = (L::load(p.v[6 + ky]) - oy) - sy * cz;
+  const F4 u = cx * by - cy * bx;
+  const F4 v = ax * cy - ay * cx;
+  const F4 w = bx * ay - by * ax;
+  const F4 zero = L::splat(0.f);
   const int lanes = (1 << count) - 1;
   // Edge functions exactly 0: the scalar test decides (in double).
-  const int exact = _mm_movemask_ps(_mm_or_ps(_mm_or_ps(_mm_cmpeq_ps(u, zero), _mm_cmpeq_ps(v, zero)),
-                                              _mm_cmpeq_ps(w, zero))) & lanes;
-  const __m128 any_neg = _mm_or_ps(_mm_or_ps(_mm_cmplt_ps(u, zero), _mm_cmplt_ps(v, zero)), _mm_cmplt_ps(w, zero));
-  const __m128 any_pos = _mm_or_ps(_mm_or_ps(_mm_cmpgt_ps(u, zero), _mm_cmpgt_ps(v, zero)), _mm_cmpgt_ps(w, zero));
-  int live = lanes & ~exact & ~_mm_movemask_ps(_mm_and_ps(any_neg, any_pos));
+  const int exact = int(L::sign_mask(L::eq(u, zero) | L::eq(v, zero) | L::eq(w, zero))) & lanes;
+  const simd::I4 any_neg = L::lt(u, zero) | L::lt(v, zero) | L::lt(w, zero);
+  const simd::I4 any_pos = L::gt(u, zero) | L::gt(v, zero) | L::gt(w, zero);
+  int live = lanes & ~exact & ~int(L::sign_mask(any_neg & any_pos));
   int fallback = exact;
   if (live) {
-    const __m128 det = _mm_add_ps(_mm_add_ps(u, v), w);
-    const __m128 tt = _mm_add_ps(_mm_add_ps(_mm_mul_ps(u, _mm_mul_ps(sz, az)), _mm_mul_ps(v, _mm_mul_ps(sz, bz))),
-                                 _mm_mul_ps(w, _mm_mul_ps(sz, cz)));
-    const __m128 abs_mask = _mm_castsi128_ps(_mm_set1_epi32(0x7fffffff));
-    const __m128 inf = _mm_set1_ps(__builtin_inff());
-    const int finite = _mm_movemask_ps(_mm_and_ps(_mm_cmplt_ps(_mm_and_ps(tt, abs_mask), inf),
-                                                  _mm_cmplt_ps(_mm_and_ps(det, abs_mask), inf)));
+    const F4 det = (u + v) + w;
+    const F4 tt = (u * (sz * az) + v * (sz * bz)) + w * (sz * cz);
+    const auto magnitude = [](F4 x) { return L::floats(L::bits(x) & 0x7fffffff); };  // sign bit cleared
+    const F4 inf = L::splat(__builtin_inff());
+    const int finite = int(L::sign_mask(L::lt(magnitude(tt), inf) & L::lt(magnitude(det), inf)));
     fallback |= live & ~finite;
     live &= finite;
     if (live) {
-      const __m128 inv_det = _mm_div_ps(_mm_set1_ps(1.f), det);
-      const __m128 t = _mm_mul_ps(tt, inv_det);
-      live &= _mm_movemask_ps(_mm_and_ps(_mm_cmpge_ps(t, _mm_set1_ps(r.tmin)), _mm_cmple_ps(t, _mm_set1_ps(best.t))));
+      const F4 inv_det = L::splat(1.f) / det;
+      const F4 t = tt * inv_det;
+      live &= int(L::sign_mask(L::ge(t, L::splat(r.tmin)) & L::le(t, L::splat(best.t))));
       if (live) {
         alignas(16) float ts[4], us[4], vs[4];
-        _mm_store_ps(ts, t);
-        _mm_store_ps(us, _mm_mul_ps(v, inv_det));
-        _mm_store_ps(vs, _mm_mul_ps(w, inv_det));
+        L::store(ts, t);
+        L::store(us, v * inv_det);
+        L::store(vs, w * inv_det);
         for (int m = live; m; m &= m - 1) {
           const int k = __builtin_ctz(m);
           if (closer(ts[k], p.id[k], best)) {
@@ -80,5 +79,14 @@ inline bool test_pack4(const bvhlab::TrianglePack4& p, uint32_t count, const bvh
   }
   return false;
 }
+
+// The leaf test policy of the SIMD kernels (wide_lanes.hpp's LaneBox): packs of four.
+struct Pack4Leaf {
+  static constexpr bool kPacks = true;
+  template <bool AnyHit>
+  static bool test(const bvhlab::TrianglePack4& p, uint32_t n, const bvhlab::RayPrecomp& r, bvhlab::Hit& best) {
+    return test_pack4<AnyHit>(p, n, r, best);
+  }
+};
 
 }  // namespace

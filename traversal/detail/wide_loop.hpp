@@ -5,8 +5,8 @@
 // type of the including file's anonymous namespace: the instantiations then have
 // internal linkage, so the linker can never hand an AVX2 copy of the loop to a CPU
 // without AVX2. It calls no library templates for the same reason; the triangle test
-// (traversal/intersect.hpp) is included before the pragma, so its out-of-line copy,
-// where one is made, is the portable one.
+// (traversal/intersect.hpp) and the lane vocabulary (core/simd.hpp) are included before
+// the pragma, so their out-of-line copies, where one is made, are the portable ones.
 //
 // BoxTest::test(node, ray, cull, tnear) returns the bit mask of the children whose box
 // the ray enters within [tmin, cull] and writes their entry distances to tnear[0..W),

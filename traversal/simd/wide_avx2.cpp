@@ -1,12 +1,12 @@
 // The AVX2 kernel: the eight child boxes of a node in one 256-bit register per slab
 // plane (target("avx2") enables no fused multiply-add), triangles four at a time.
-#include <immintrin.h>
-
+#include "core/simd.hpp"  // before the pragma: its shared copies are the portable ones
 #include "traversal/intersect.hpp"
 #include "traversal/traverse_wide.hpp"
 
 #pragma GCC push_options
 #pragma GCC target("avx2")
+#define BVHLAB_SIMD_TARGET_REGION
 
 #include "traversal/detail/tri4_sse.hpp"
 #include "traversal/detail/wide_lanes.hpp"
@@ -23,9 +23,10 @@ struct Avx2Mask {
 }  // namespace
 
 void trace_avx2_8(const WideView<8>& v, const Ray* rays, size_t n, Query q, Hit* hits, RayCounters* c) {
-  wide_trace_batch<8, LaneBox<SimdLanes<256, Avx2Mask>, 8>>(v, rays, n, q, hits, c);
+  wide_trace_batch<8, LaneBox<Lanes8<Avx2Mask>, 8, Pack4Leaf>>(v, rays, n, q, hits, c);
 }
 
 }  // namespace bvhlab::simd
 
+#undef BVHLAB_SIMD_TARGET_REGION
 #pragma GCC pop_options

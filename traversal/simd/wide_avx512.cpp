@@ -3,13 +3,13 @@
 // enables FMA, and GCC then fuses even intrinsics' multiplies and adds unless told not
 // to: -ffp-contract=off (CMakeLists.txt) keeps the scalar kernel's bits; the test of
 // every kernel against the binary one caught it.
-#include <immintrin.h>
-
+#include "core/simd.hpp"  // before the pragma: its shared copies are the portable ones
 #include "traversal/intersect.hpp"
 #include "traversal/traverse_wide.hpp"
 
 #pragma GCC push_options
 #pragma GCC target("avx512f,avx512vl")
+#define BVHLAB_SIMD_TARGET_REGION
 
 #include "traversal/detail/tri4_sse.hpp"
 #include "traversal/detail/wide_lanes.hpp"
@@ -26,9 +26,10 @@ struct Avx512Mask {
 }  // namespace
 
 void trace_avx512_8(const WideView<8>& v, const Ray* rays, size_t n, Query q, Hit* hits, RayCounters* c) {
-  wide_trace_batch<8, LaneBox<SimdLanes<256, Avx512Mask>, 8>>(v, rays, n, q, hits, c);
+  wide_trace_batch<8, LaneBox<Lanes8<Avx512Mask>, 8, Pack4Leaf>>(v, rays, n, q, hits, c);
 }
 
 }  // namespace bvhlab::simd
 
+#undef BVHLAB_SIMD_TARGET_REGION
 #pragma GCC pop_options

@@ -1,26 +1,23 @@
 // The SSE kernel: four child boxes per instruction (an 8-wide node as two halves) and
-// four triangles per test, for every x86-64 CPU with SSE4.1.
-#include <immintrin.h>
-
+// four triangles per test, for every x86-64 CPU with SSE4.1. Its lanes are core's
+// Lanes4 (SSE2 instructions, compiled for the baseline and inlined here).
+#include "core/simd.hpp"  // before the pragma: its shared copies are the portable ones
 #include "traversal/intersect.hpp"
 #include "traversal/traverse_wide.hpp"
 
 #pragma GCC push_options
 #pragma GCC target("sse4.1")
+#define BVHLAB_SIMD_TARGET_REGION
 
 #include "traversal/detail/tri4_sse.hpp"
 #include "traversal/detail/wide_lanes.hpp"
 #include "traversal/detail/wide_loop.hpp"
-#include "traversal/detail/simd_lanes.hpp"
 
 namespace bvhlab::simd {
 namespace {
 
-struct SseMask {
-  static uint32_t le(__m128 a, __m128 b) { return uint32_t(_mm_movemask_ps(_mm_cmple_ps(a, b))); }
-};
 template <int W>
-using SseBox = LaneBox<SimdLanes<128, SseMask>, W>;
+using SseBox = LaneBox<Lanes4, W, Pack4Leaf>;
 
 }  // namespace
 
@@ -33,4 +30,5 @@ void trace_sse4_8(const WideView<8>& v, const Ray* rays, size_t n, Query q, Hit*
 
 }  // namespace bvhlab::simd
 
+#undef BVHLAB_SIMD_TARGET_REGION
 #pragma GCC pop_options
