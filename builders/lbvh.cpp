@@ -32,6 +32,7 @@
 #include "builders/detail/sah_split.hpp"
 #include "builders/detail/huge_pages.hpp"
 #include "builders/detail/morton.hpp"
+#include "builders/detail/pod_box.hpp"
 #include "builders/detail/radix_sort.hpp"
 #include "builders/detail/triangle_split.hpp"
 #include "core/error.hpp"
@@ -43,22 +44,9 @@ namespace {
 // the box merges are cheaper than spawning.
 constexpr uint32_t kParallelGrain = par::kSubtreeGrain;
 
-// Scratch arrays are allocated without a fill and on huge pages (detail/huge_pages):
-// each is written in full by the parallel passes, and page faults on fresh memory
-// were most of the build time before.
-template <class T>
-using Buffer = detail::HugeBuffer<T>;
-template <class T>
-Buffer<T> uninitialized(size_t n) {
-  return detail::huge_buffer<T>(n);
-}
-
-// Aabb with no default member initializers, so that a Buffer of it stays unfilled.
-struct PodBox {
-  float lo[3], hi[3];
-  static PodBox of(const Aabb& b) { return {{b.min.x, b.min.y, b.min.z}, {b.max.x, b.max.y, b.max.z}}; }
-  Aabb aabb() const { return {{lo[0], lo[1], lo[2]}, {hi[0], hi[1], hi[2]}}; }
-};
+// Scratch arrays and their boxes: detail/pod_box.hpp.
+using detail::Buffer;
+using detail::PodBox;
 
 // The split gaps of an inner node's children (meaningful for a child range of more
 // than one primitive). A plain struct, not std::pair, whose constructor would fill.
@@ -85,9 +73,9 @@ class LbvhBuilder {
 
     sort_by_morton();
 
-    inner_box_ = uninitialized<PodBox>(n - 1);
-    inner_nodes_ = uninitialized<uint32_t>(n - 1);
-    inner_split_ = uninitialized<ChildGaps>(n - 1);
+    inner_box_ = detail::huge_buffer<PodBox>(n - 1);
+    inner_nodes_ = detail::huge_buffer<uint32_t>(n - 1);
+    inner_split_ = detail::huge_buffer<ChildGaps>(n - 1);
 
     const Sub root = build_range(0, n - 1);
 
@@ -117,9 +105,9 @@ class LbvhBuilder {
     const uint32_t n = in_.size();
     const detail::MortonGrid grid =
         grid_ ? *grid_ : detail::MortonGrid(detail::centroid_bounds(in_.centroids), cfg_.bits);
-    codes_ = uninitialized<uint64_t>(n);
-    order_ = uninitialized<uint32_t>(n);
-    leaf_box_ = uninitialized<PodBox>(n);
+    codes_ = detail::huge_buffer<uint64_t>(n);
+    order_ = detail::huge_buffer<uint32_t>(n);
+    leaf_box_ = detail::huge_buffer<PodBox>(n);
     detail::sort_by_morton(in_.centroids, grid, cfg_.bits, order_.get(), codes_.get(),
                            [&](uint32_t k) { leaf_box_[k] = PodBox::of(in_.bounds[order_[k]]); });
   }

@@ -46,6 +46,7 @@
 
 #include "builders/detail/huge_pages.hpp"
 #include "builders/detail/morton.hpp"
+#include "builders/detail/pod_box.hpp"
 #include "builders/detail/radix_sort.hpp"
 #include "builders/detail/sah_split.hpp"
 #include "builders/ploc.hpp"
@@ -62,17 +63,9 @@ constexpr uint32_t kChunk = uint32_t(par::kGrainElements);
 // Primitives below which a subtree is written by one task.
 constexpr uint32_t kEmitGrain = par::kSubtreeGrain;
 
-// Scratch arrays without a fill, on huge pages when large (detail/huge_pages.hpp):
-// every one is written in full by a parallel pass before it is read.
-template <class T>
-using Buffer = detail::HugeBuffer<T>;
-
-// A box with no default member initializers, so a Buffer of it stays unfilled.
-struct PodBox {
-  float lo[3], hi[3];
-  static PodBox of(const Aabb& b) { return {{b.min.x, b.min.y, b.min.z}, {b.max.x, b.max.y, b.max.z}}; }
-  Aabb aabb() const { return {{lo[0], lo[1], lo[2]}, {hi[0], hi[1], hi[2]}}; }
-};
+// Scratch arrays and their boxes: detail/pod_box.hpp.
+using detail::Buffer;
+using detail::PodBox;
 
 inline PodBox merge(const PodBox& a, const PodBox& b) {
   PodBox m;
