@@ -5,21 +5,10 @@
 
 #include "builders/builder.hpp"
 #include "core/error.hpp"
+#include "core/strings.hpp"
 
 namespace bvhlab {
 namespace {
-
-std::string join(const std::vector<std::string>& v, const std::string& sep = ", ") {
-  std::string s;
-  for (size_t i = 0; i < v.size(); ++i) s += (i ? sep : "") + v[i];
-  return s;
-}
-
-std::string trim(const std::string& s) {
-  const auto b = s.find_first_not_of(" \t");
-  if (b == std::string::npos) return "";
-  return s.substr(b, s.find_last_not_of(" \t") - b + 1);
-}
 
 const char* type_name(ParamType t) {
   switch (t) {
@@ -37,11 +26,11 @@ const RegistryEntry& stage_entry(const std::string& text, const std::string& nam
   const RegistryEntry* e = reg.find(name);
   if (e && e->is_pass() != first) return *e;
   if (first) {
-    if (e) throw InputError("pipeline '" + text + "': '" + name + "' is a pass; a pipeline starts with a builder: " + join(reg.builder_names()));
-    throw InputError("pipeline '" + text + "': unknown builder '" + name + "'; builders: " + join(reg.builder_names()));
+    if (e) throw InputError("pipeline '" + text + "': '" + name + "' is a pass; a pipeline starts with a builder: " + join(reg.builder_names(), ", "));
+    throw InputError("pipeline '" + text + "': unknown builder '" + name + "'; builders: " + join(reg.builder_names(), ", "));
   }
-  if (e) throw InputError("pipeline '" + text + "': '" + name + "' is a builder; after '+' comes a pass: " + join(reg.pass_names()));
-  throw InputError("pipeline '" + text + "': unknown pass '" + name + "'; passes: " + join(reg.pass_names()));
+  if (e) throw InputError("pipeline '" + text + "': '" + name + "' is a builder; after '+' comes a pass: " + join(reg.pass_names(), ", "));
+  throw InputError("pipeline '" + text + "': unknown pass '" + name + "'; passes: " + join(reg.pass_names(), ", "));
 }
 
 }  // namespace
