@@ -69,13 +69,8 @@ struct ConfiguredStage {
   CommonConfig common;  // builders: their common keys; passes inherit the builder's
 };
 
-struct RegistryEntry {
-  std::string name;
-  StageKind kind = StageKind::Builder;
-  std::string summary;              // one line: method, paper, when to use
-  std::vector<ParamInfo> params;    // every key, the common ones included (builders)
-  // Reads the stage's keys (ParamReader::finish included) and returns the stage.
-  std::function<ConfiguredStage(ParamReader&)> configure;
+// A stage's properties, as its registration gives them ({.slow = true}).
+struct EntryProperties {
   // A pass that moves the tree to another scene's vertices (refit): it runs only with a
   // target scene (build --refit-to, an experiment's "animation").
   bool needs_target_scene = false;
@@ -86,15 +81,18 @@ struct RegistryEntry {
   bool slow = false;
   // The baseline of time and SAH ratios in tables and charts (embree_medium).
   bool baseline = false;
-
-  bool is_pass() const { return kind == StageKind::Pass; }
 };
 
-struct EntryProperties {
-  bool needs_target_scene = false;
-  bool reference = false;
-  bool slow = false;
-  bool baseline = false;
+struct RegistryEntry {
+  std::string name;
+  StageKind kind = StageKind::Builder;
+  std::string summary;              // one line: method, paper, when to use
+  std::vector<ParamInfo> params;    // every key, the common ones included (builders)
+  // Reads the stage's keys (ParamReader::finish included) and returns the stage.
+  std::function<ConfiguredStage(ParamReader&)> configure;
+  EntryProperties props;
+
+  bool is_pass() const { return kind == StageKind::Pass; }
 };
 
 // A builder's entry from its typed API: Config has a `CommonConfig common` member; its
@@ -108,8 +106,7 @@ RegistryEntry builder_entry(std::string name, std::string summary, std::vector<P
   read.insert(read.end(), own.begin(), own.end());
   std::vector<ParamInfo> shown = param_infos(own);
   for (const Param<CommonConfig>& p : common_params(max_leaf_limit)) shown.push_back(p.info);
-  RegistryEntry e{std::move(name), StageKind::Builder, std::move(summary), std::move(shown), nullptr,
-                  props.needs_target_scene, props.reference, props.slow, props.baseline};
+  RegistryEntry e{std::move(name), StageKind::Builder, std::move(summary), std::move(shown), nullptr, props};
   e.configure = [read, build](ParamReader& r) -> ConfiguredStage {
     const Config cfg = read_params(read, r);
     return {[cfg, build](Tree& tree, const BuildContext& ctx) { tree = build(ctx, cfg); }, cfg.common};
@@ -121,8 +118,7 @@ RegistryEntry builder_entry(std::string name, std::string summary, std::vector<P
 template <class Config>
 RegistryEntry pass_entry(std::string name, std::string summary, std::vector<Param<Config>> params,
                          std::function<void(Tree&, const BuildContext&, const Config&)> run, EntryProperties props = {}) {
-  RegistryEntry e{std::move(name), StageKind::Pass, std::move(summary), param_infos(params), nullptr,
-                  props.needs_target_scene, props.reference, props.slow, props.baseline};
+  RegistryEntry e{std::move(name), StageKind::Pass, std::move(summary), param_infos(params), nullptr, props};
   e.configure = [params, run](ParamReader& r) -> ConfiguredStage {
     const Config cfg = read_params(params, r);
     return {[cfg, run](Tree& tree, const BuildContext& ctx) { run(tree, ctx, cfg); }, {}};
@@ -179,7 +175,7 @@ class Pipeline {
   const CommonConfig& common() const { return common_; }
   // {"builder": name, "max_leaf_size": 8, ..., "passes": [{"pass": "treelet", ...}]}
   const nlohmann::ordered_json& resolved_config() const { return config_; }
-  // Some stage needs a target scene (RegistryEntry::needs_target_scene).
+  // Some stage needs a target scene (EntryProperties::needs_target_scene).
   bool needs_target_scene() const;
   // The builder's registry entry.
   const RegistryEntry& builder() const { return *builder_; }
@@ -201,7 +197,7 @@ class Pipeline {
 // scene triangle ids in place.
 void map_refs_to_ids(Tree& tree, const BuildInput& input);
 
-// The entry that is the baseline of ratios (RegistryEntry::baseline), or null.
+// The entry that is the baseline of ratios (EntryProperties::baseline), or null.
 const RegistryEntry* baseline_entry();
 
 }  // namespace bvhlab

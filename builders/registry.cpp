@@ -92,10 +92,10 @@ nlohmann::ordered_json Registry::to_json() const {
     all.push_back({{"name", e.name},
                    {"kind", e.is_pass() ? "pass" : "builder"},
                    {"summary", e.summary},
-                   {"needs_target_scene", e.needs_target_scene},
-                   {"reference", e.reference},
-                   {"slow", e.slow},
-                   {"baseline", e.baseline},
+                   {"needs_target_scene", e.props.needs_target_scene},
+                   {"reference", e.props.reference},
+                   {"slow", e.props.slow},
+                   {"baseline", e.props.baseline},
                    {"params", params}});
   }
   return {{"schema", "bvhlab.builders/1"}, {"stages", all}};
@@ -103,7 +103,7 @@ nlohmann::ordered_json Registry::to_json() const {
 
 const RegistryEntry* baseline_entry() {
   for (const RegistryEntry& e : Registry::instance().entries())
-    if (e.baseline) return &e;
+    if (e.props.baseline) return &e;
   return nullptr;
 }
 
@@ -151,7 +151,7 @@ Pipeline Pipeline::parse(const std::string& text) {
     } else {
       passes.push_back(resolved);
     }
-    p.stages_.push_back({name, std::move(st.fn), e.needs_target_scene});
+    p.stages_.push_back({name, std::move(st.fn), e.props.needs_target_scene});
   }
   p.config_["passes"] = passes;
   return p;

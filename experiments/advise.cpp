@@ -99,7 +99,7 @@ std::vector<std::string> default_advise_pipelines(const Scene& scene, bool all, 
   const bool big = scene.included_count() > kAdviseSlowMaxTriangles;
   for (const RegistryEntry& e : Registry::instance().entries()) {
     if (e.is_pass()) continue;
-    if (big && !all && e.slow) {
+    if (big && !all && e.props.slow) {
       if (skipped) skipped->push_back(e.name);
       continue;
     }
@@ -270,7 +270,7 @@ Json advice_json(const Scene& scene, const AdviseOptions& o, const Advice& a, co
   Json ranking = Json::array();
   for (const RankedPipeline& r : a.ranking)
     ranking.push_back({{"pipeline", r.cost.pipeline},
-                       {"reference", Pipeline::parse(r.cost.pipeline).builder().reference},
+                       {"reference", Pipeline::parse(r.cost.pipeline).builder().props.reference},
                        {"build_ms", r.cost.build_ms},
                        {"ns_per_ray", r.cost.ns_per_ray},
                        {"total_ms", r.total_ms},
@@ -333,7 +333,7 @@ int cmd_advise(const AdviseCliOptions& cli) {
               << std::setw(14) << r.total_ms << (r.cost.cached ? "  (cached)" : "") << "\n";
   }
   for (const RankedPipeline& r : a.ranking)
-    if (Pipeline::parse(r.cost.pipeline).builder().reference) {
+    if (Pipeline::parse(r.cost.pipeline).builder().props.reference) {
       std::cout << "(Embree's builders: build ms is the rtcBuildBVH call alone; bvhlab's conversion of its tree is not "
                    "counted)\n";
       break;

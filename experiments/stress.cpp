@@ -236,7 +236,7 @@ CaseResult fork_case(const std::string& scene, const std::string& pipeline, unsi
 
 // Another library's builder (the registry's `reference`): its failures are reported,
 // not counted against bvhlab.
-bool is_reference(const std::string& pipeline) { return Pipeline::parse(pipeline).builder().reference; }
+bool is_reference(const std::string& pipeline) { return Pipeline::parse(pipeline).builder().props.reference; }
 
 std::string md_escape(std::string s) {
   for (auto& c : s)

@@ -147,7 +147,7 @@ void require_valid(const std::string& pipeline, const Scene& scene, unsigned thr
 }
 
 // Embree's own determinism is not ours to promise; see the determinism test below.
-bool is_reference_builder(const std::string& name) { return Registry::instance().find(name)->reference; }
+bool is_reference_builder(const std::string& name) { return Registry::instance().find(name)->props.reference; }
 
 }  // namespace
 

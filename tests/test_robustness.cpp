@@ -434,8 +434,8 @@ TEST_CASE("every builder and pass of ours: identical tree bytes for 1, 2, 8 thre
     // build here; sbvh's spatial search on these overlapping triangles) run each thread
     // against 1 thread once, at 8 threads (more tasks than cores, so the most ways the
     // work is split); test_builders.cpp repeats them at 1, 2 and 8 at smaller sizes.
-    if (builder.reference) continue;
-    const bool once = builder.slow || p.rfind("binned_sah+", 0) == 0;
+    if (builder.props.reference) continue;
+    const bool once = builder.props.slow || p.rfind("binned_sah+", 0) == 0;
     const std::vector<unsigned> counts = once ? std::vector<unsigned>{8u} : std::vector<unsigned>{1u, 2u, 8u, 2u, 8u};
     const auto t0 = std::chrono::steady_clock::now();
     INFO(p);

@@ -148,7 +148,7 @@ inline std::vector<std::string> every_pipeline() {
     if (b != "lbvh" && b != "binned_sah" && b != "sbvh") continue;
 #endif
     for (const RegistryEntry& e : Registry::instance().entries())
-      if (e.is_pass() && !e.needs_target_scene) out.push_back(b + "+" + e.name);
+      if (e.is_pass() && !e.props.needs_target_scene) out.push_back(b + "+" + e.name);
   }
   return out;
 }
