@@ -2,9 +2,10 @@
 // of its own (builders/NAME.hpp: a Config and build_NAME(const BuildInput&, const
 // Config&, Executor&), or a pass function), and a registry entry that wraps it: the
 // Config's parameters described once (core/params.hpp), read from `k=v` keys of a
-// pipeline (docs/pipelines.md), and the stage's properties. A new builder or pass joins
-// by its file and its registration alone (BVHLAB_REGISTER); the CLI, the experiment
-// runner, advise, stress and the tests that iterate the registry then pick it up.
+// pipeline (docs/cli.md, "Pipelines"), and the stage's properties (EntryProperties). A
+// new builder or pass joins by its file and its registration alone (BVHLAB_REGISTER);
+// the CLI, the experiment runner, advise, stress and the tests that iterate the
+// registry then pick it up.
 #pragma once
 
 #include <functional>

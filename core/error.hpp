@@ -1,6 +1,8 @@
-// The three kinds of failure (DESIGN.md "Failure handling"), kept apart:
+// The kinds of failure, kept apart so that each reaches the user as what it is (the
+// CLI's exit codes: docs/cli.md, "Exit codes and errors"):
 //  - InputError: the user gave a bad file, key or value. The CLI prints its one-line
 //    message and exits 2. The message names the input at fault.
+//  - OutOfMemory: the input was fine, the machine too small (exit 1; below).
 //  - BVHLAB_CHECK: an invariant of our own code broke. Always on; throws InternalError
 //    with both values, which the CLI reports with exit 1. Never abort() in library code.
 //  - BVHLAB_DCHECK: expensive checks, debug builds only.
