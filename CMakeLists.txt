@@ -79,13 +79,16 @@ bvhlab_folder_library(bvhlab_metrics metrics bvhlab_core TBB::tbb CGAL::CGAL)
 # CGAL: exact verification of closest hits (traversal/exact.cpp).
 bvhlab_folder_library(bvhlab_traversal traversal bvhlab_core TBB::tbb embree CGAL::CGAL)
 bvhlab_folder_library(bvhlab_builders builders bvhlab_core bvhlab_metrics TBB::tbb embree)
+# Builders and layouts register themselves through static initializers; WHOLE_ARCHIVE
+# keeps every one of them in whatever links the layouts or the measuring library.
+# layouts/: the layout registry (bvh2, the collapses, Embree's wide trees), above the
+# builders (embree4/embree8 call builders/embree.hpp).
+bvhlab_folder_library(bvhlab_layouts layouts bvhlab_core "$<LINK_LIBRARY:WHOLE_ARCHIVE,bvhlab_builders>")
 # The floors above the algorithms, each using only those below it (docs/library.md):
 # measure/ (scene -> build -> layout -> evaluate -> result JSON, CSV, heatmaps), then
 # experiments/ (sweeps) and tools/ (advise, stress), then cli/ (the bvhlab command).
-# Builders register themselves through static initializers; WHOLE_ARCHIVE keeps every
-# one of them in whatever links the measuring library.
 bvhlab_folder_library(bvhlab_measure measure bvhlab_core bvhlab_datasets
-                      "$<LINK_LIBRARY:WHOLE_ARCHIVE,bvhlab_builders>" bvhlab_metrics
+                      "$<LINK_LIBRARY:WHOLE_ARCHIVE,bvhlab_builders,bvhlab_layouts>" bvhlab_metrics
                       bvhlab_traversal nlohmann_json::nlohmann_json CLI11::CLI11)
 add_dependencies(bvhlab_measure bvhlab_git_commit)  # core/git_commit.hpp before its includers
 bvhlab_folder_library(bvhlab_experiments experiments bvhlab_measure)

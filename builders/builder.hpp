@@ -63,7 +63,9 @@ struct BuildContext {
 // A configured stage, ready to run: builders fill an empty tree, passes rewrite one.
 using StageFn = std::function<void(Tree&, const BuildContext&)>;
 
-enum class StageKind { Builder, Pass };  // room for layouts (wide trees)
+// Layouts (wide trees) are no stage of a pipeline: they have a registry of their own
+// (layouts/layout.hpp), which the measuring library applies to the finished tree.
+enum class StageKind { Builder, Pass };
 
 struct ConfiguredStage {
   StageFn fn;

@@ -10,15 +10,6 @@
 namespace bvhlab {
 namespace {
 
-const char* type_name(ParamType t) {
-  switch (t) {
-    case ParamType::Integer: return "integer";
-    case ParamType::Number: return "number";
-    case ParamType::Choice: return "choice";
-  }
-  return "?";
-}
-
 // The entry named by one stage of `text`, or an InputError listing what is valid.
 const RegistryEntry& stage_entry(const std::string& text, const std::string& name, bool first) {
   const Registry& reg = Registry::instance();
@@ -85,10 +76,6 @@ std::vector<std::string> Registry::pass_names() const {
 nlohmann::ordered_json Registry::to_json() const {
   nlohmann::ordered_json all = nlohmann::ordered_json::array();
   for (const RegistryEntry& e : entries_) {
-    nlohmann::ordered_json params = nlohmann::ordered_json::array();
-    for (const ParamInfo& p : e.params)
-      params.push_back({{"name", p.name}, {"type", type_name(p.type)}, {"default", p.default_text},
-                        {"range", p.range_text()}, {"help", p.help}});
     all.push_back({{"name", e.name},
                    {"kind", e.is_pass() ? "pass" : "builder"},
                    {"summary", e.summary},
@@ -96,7 +83,7 @@ nlohmann::ordered_json Registry::to_json() const {
                    {"reference", e.props.reference},
                    {"slow", e.props.slow},
                    {"baseline", e.props.baseline},
-                   {"params", params}});
+                   {"params", params_json(e.params)}});
   }
   return {{"schema", "bvhlab.builders/1"}, {"stages", all}};
 }

@@ -1,11 +1,12 @@
 // `bvhlab builders [--json]`: every builder and pass with its parameters, defaults,
-// ranges and properties, from the one registry, then the layouts (--layout) with theirs.
+// ranges and properties, from the one registry, then the layouts (--layout) with theirs,
+// from the layout registry.
 #include <iomanip>
 #include <iostream>
 
 #include "builders/builder.hpp"
-#include "builders/collapse_wide.hpp"
 #include "cli/common.hpp"
+#include "layouts/layout.hpp"
 #include "measure/measure.hpp"
 #include "measure/report.hpp"
 
@@ -28,7 +29,7 @@ int print_builders(bool json) {
     std::cout << (e.is_pass() ? "pass    " : "builder ") << e.name << "\n    " << e.summary << "\n";
     print_params(e.params);
   }
-  for (const LayoutInfo& l : layout_infos()) {
+  for (const LayoutEntry& l : LayoutRegistry::instance().entries()) {
     std::cout << "layout  " << l.name << "\n    " << l.summary << "\n";
     print_params(l.params);
   }

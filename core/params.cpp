@@ -35,6 +35,15 @@ std::string ParamInfo::range_text() const {
   return format_number(lo) + ".." + (hi_text.empty() ? format_number(hi) : hi_text);
 }
 
+nlohmann::ordered_json params_json(const std::vector<ParamInfo>& params) {
+  nlohmann::ordered_json all = nlohmann::ordered_json::array();
+  for (const ParamInfo& p : params) {
+    const char* type = p.type == ParamType::Integer ? "integer" : p.type == ParamType::Number ? "number" : "choice";
+    all.push_back({{"name", p.name}, {"type", type}, {"default", p.default_text}, {"range", p.range_text()}, {"help", p.help}});
+  }
+  return all;
+}
+
 std::map<std::string, std::string> split_key_values(const std::string& text, const std::string& owner) {
   std::map<std::string, std::string> kv;
   std::stringstream ss(text);

@@ -33,6 +33,9 @@ struct ParamInfo {
   std::string range_text() const;  // "4..256", "1..max_leaf_size", "sah|none"
 };
 
+// Parameters as `bvhlab builders --json` writes them: [{name, type, default, range, help}].
+nlohmann::ordered_json params_json(const std::vector<ParamInfo>& params);
+
 // `k=v,k=v` of one stage or scene, keys and values trimmed. InputError naming `owner`
 // on an item that is not key=value or a key given twice.
 std::map<std::string, std::string> split_key_values(const std::string& text, const std::string& owner);

@@ -1,6 +1,6 @@
 // Wide trees (docs/layouts.md): 4 or 8 children per node, derived in memory from the
 // binary tree (core/tree.hpp stays the canonical format, the file and the checker) by a
-// deterministic collapse (builders/collapse_wide.hpp), for traversal kernels that test
+// deterministic collapse (layouts/collapse.hpp), for traversal kernels that test
 // one ray against all children of a node at once (Wald, Benthin, Boulos 2008; Dammertz
 // et al. 2008).
 //
@@ -59,13 +59,6 @@ struct alignas(64) WideNode {
 };
 static_assert(sizeof(WideNode<4>) == 128 && sizeof(WideNode<8>) == 256);
 
-// How a wide tree was derived from its binary tree.
-// Embree: not a collapse but Embree's own wide tree (the embree4 / embree8 layouts).
-enum class Collapse { Greedy, Sah, Embree };
-inline const char* to_string(Collapse c) {
-  return c == Collapse::Greedy ? "greedy" : c == Collapse::Sah ? "sah" : "embree";
-}
-
 // Four triangles side by side: v[k][lane], k = v0.x, v0.y, v0.z, v1.x, ..., v2.z.
 struct alignas(32) TrianglePack4 {
   float v[9][4];
@@ -77,6 +70,9 @@ template <int W>
 struct WideTree {
   static constexpr int kWidth = W;
   uint32_t pack = 4;               // leaves start at multiples of this (1 or 4)
+  // A triangle may be in several leaves (clipped to each): spatial splits of the binary
+  // tree it was collapsed from (Tree::spatial_splits), or of the builder that made it.
+  bool spatial_splits = false;
   // nodes[0] is the root; a child's index is above its parent's. Written once each by
   // the collapse, so not filled on allocation (core/tree.hpp, NoFillAllocator).
   std::vector<WideNode<W>, NoFillAllocator<WideNode<W>>> nodes;

@@ -10,7 +10,7 @@
 #include <sstream>
 
 #include "builders/builder.hpp"
-#include "builders/collapse_wide.hpp"
+#include "layouts/layout.hpp"
 #include "core/error.hpp"
 #include "core/executor.hpp"
 #include "datasets/scenes.hpp"

@@ -5,7 +5,7 @@
 #include <sstream>
 #include <type_traits>
 
-#include "builders/collapse_wide.hpp"
+#include "layouts/layout.hpp"
 #include "core/error.hpp"
 #include "measure/heatmap.hpp"
 #include "measure/output_paths.hpp"

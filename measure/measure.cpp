@@ -9,12 +9,11 @@
 #include <variant>
 
 #include "builders/builder.hpp"
-#include "builders/collapse_wide.hpp"
-#include "builders/embree.hpp"
 #include "core/stats.hpp"
 #include "core/error.hpp"
 #include "core/tree_io.hpp"
 #include "datasets/scenes.hpp"
+#include "layouts/layout.hpp"
 #include "measure/lod_report.hpp"
 #include "metrics/epo.hpp"
 #include "metrics/sah.hpp"
@@ -149,22 +148,10 @@ void add_embree_native(Json& j, const EvalResult& r) {
   if (!other.empty()) j["embree_native"]["other"] = std::move(other);
 }
 
-// embree4 / embree8: Embree builds its own wide tree of the scene (timed as the collapse).
-AnyWideTree embree_wide(const Scene& scene, const LayoutConfig& lc, Executor& exec) {
-  EmbreeConfig cfg;
-  cfg.quality = lc.quality;
-  cfg.common.max_leaf_size = lc.max_leaf_size;
-  cfg.common.ct = lc.ct;
-  cfg.common.ci = lc.ci;
-  const BuildInput in = make_build_input(scene);
-  if (lc.width == 4) return build_embree_wide<4>(in, cfg, exec);
-  return build_embree_wide<8>(in, cfg, exec);
-}
-
 Json layout_json(const Layout& l, const LayoutStats& st, double collapse_ms) {
   Json j = {{"name", l.name},
             {"width", st.width},
-            {"collapse", l.config.width == 2 ? "none" : to_string(l.config.collapse)},
+            {"collapse", l.config.collapse},
             {"config", l.resolved},
             {"nodes", st.nodes},
             {"leaves", st.leaves},
@@ -185,9 +172,9 @@ LayoutTracer make_layout(Json& j, const Scene& scene, const Tree& tree, const Ev
                          float ci) {
   const Layout l = Layout::parse(spec.layout);
   LayoutTracer out;
-  if (l.config.width == 2) {
+  if (l.binary()) {
     if (!spec.kernel.empty() && spec.kernel != "auto" && spec.kernel != "scalar")
-      throw InputError("kernel '" + spec.kernel + "': layout bvh2 has the scalar kernel only");
+      throw InputError("kernel '" + spec.kernel + "': layout " + l.name + " has the scalar kernel only");
     j["layout"] = layout_json(l, binary_layout_stats(tree, ct, ci), 0.0);
     return out;
   }
@@ -210,9 +197,7 @@ LayoutTracer make_layout(Json& j, const Scene& scene, const Tree& tree, const Ev
 }  // namespace
 
 AnyWideTree wide_layout_tree(const Scene& scene, const Tree& tree, const Layout& l, Executor& exec) {
-  if (l.config.width != 4 && l.config.width != 8)
-    throw InputError("layout " + l.name + ": the binary tree itself, not a wide layout (bvh4, bvh8, embree4, embree8)");
-  return l.config.collapse == Collapse::Embree ? embree_wide(scene, l.config, exec) : collapse_any(tree, l.config, exec);
+  return l.make(tree, scene, exec);
 }
 
 Json wide_layout_json(const Layout& l, const AnyWideTree& wide, float ct, float ci, double collapse_ms) {

@@ -8,7 +8,7 @@
 #include <vector>
 
 #include "builders/builder.hpp"
-#include "builders/collapse_wide.hpp"
+#include "layouts/layout.hpp"
 #include "core/scene.hpp"
 #include "core/tree.hpp"
 #include "measure/heatmap.hpp"
@@ -28,7 +28,7 @@ struct EvalSpec {
   std::string debug_out;          // where to list disagreements with the reference
   uint32_t exact_rays = kDefaultExactSample;  // rays per set checked exactly (traversal/exact.hpp); 0: none
   CameraKind camera = CameraKind::Framed;     // the primary camera (traversal/rays.hpp)
-  std::string layout = "bvh2";    // what the rays traverse (builders/collapse_wide.hpp): bvh2, bvh4, bvh8[:k=v,...]
+  std::string layout = "bvh2";    // what the rays traverse (layouts/layout.hpp): bvh2, bvh4, bvh8[:k=v,...]
   std::string kernel;             // empty: the fastest this CPU runs for the layout's width
   HeatmapSpec heatmap;            // heatmap.dir set: the primary rays' heatmaps (rays must hold primary)
   bool quiet = false;             // no warnings about disagreeing rays on stderr (the Python module's quiet=True)
@@ -68,9 +68,9 @@ Json embree_native_builds(const Scene& scene, unsigned threads, unsigned runs);
 
 // Adds sah/tree/epo/rays/embree_native for an existing tree to `j`.
 void add_tree_metrics(Json& j, const Scene& scene, const Tree& tree, float ct, float ci);
-// The wide tree of a wide layout (width 4 or 8; InputError for bvh2): Embree's own wide
-// tree of `scene` for embree4/embree8, else the collapse of `tree`. Deterministic, so
-// it is the tree an evaluation of that layout traverses.
+// The wide tree of a wide layout (InputError for bvh2): its registry entry's make
+// (layouts/layout.hpp), the collapse of `tree` or Embree's own wide tree of `scene`.
+// Deterministic, so it is the tree an evaluation of that layout traverses.
 AnyWideTree wide_layout_tree(const Scene& scene, const Tree& tree, const Layout& layout, Executor& exec);
 // The result's `layout` block for a wide tree made in `collapse_ms`.
 Json wide_layout_json(const Layout& layout, const AnyWideTree& wide, float ct, float ci, double collapse_ms);
@@ -94,7 +94,8 @@ struct EvalRun {
 EvalRun eval_tree(const Scene& scene, const Tree& tree, const std::string& pipeline, const Json& tree_name,
                   const EvalSpec& spec, unsigned threads, float ct, float ci, EvalResult* kept = nullptr);
 
-// `bvhlab builders --json` (bvhlab.builders/1): the registry's stages, and the layouts.
+// `bvhlab builders --json` (bvhlab.builders/1): the registry's stages, and the layout
+// registry's layouts (measure/registry_json.cpp).
 Json builders_json();
 
 std::vector<std::string> split_list(const std::string& s);

@@ -17,7 +17,7 @@
 #include <vector>
 
 #include "builders/builder.hpp"
-#include "builders/collapse_wide.hpp"
+#include "layouts/layout.hpp"
 #include "core/error.hpp"
 #include "core/scene.hpp"
 #include "core/tree.hpp"

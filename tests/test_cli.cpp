@@ -187,6 +187,12 @@ TEST_CASE("cli: builders lists the layouts with their parameters, as text and JS
     CHECK(p["ct"]["type"] == "number");
     CHECK(p["ci"]["type"] == "number");
   }
+  // Properties: Embree's wide trees are another library's, made from the scene alone.
+  for (const auto& l : layouts) {
+    const bool embree = l["name"].get<std::string>().rfind("embree", 0) == 0;
+    CHECK(l["reference"] == embree);
+    CHECK(l["from_scene"] == embree);
+  }
 }
 
 TEST_CASE("cli: eval's and build's evaluation options are the table's, flag and help", "[cli]") {

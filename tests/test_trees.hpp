@@ -12,6 +12,7 @@
 #include "builders/builder.hpp"
 #include "core/scene.hpp"
 #include "core/tree.hpp"
+#include "layouts/layout.hpp"
 #include "traversal/rays.hpp"
 
 namespace bvhlab::test {
@@ -170,6 +171,54 @@ inline std::vector<std::string> every_pipeline() {
 #endif
     for (const RegistryEntry& e : Registry::instance().entries())
       if (e.is_pass() && !e.props.needs_target_scene) out.push_back(b + "+" + e.name);
+  }
+  return out;
+}
+
+// Every layout variant the wide-tree tests check (tests/test_wide.cpp): each wide layout
+// of the registry with its defaults, with each other value of each of its choice keys in
+// turn ("bvh8:collapse=greedy", "bvh8:pack=1"), and with each key text it declares for
+// the tests (LayoutProperties::test_variants). A new layout is checked by registering.
+inline std::vector<std::string> every_layout_variant() {
+  std::vector<std::string> out;
+  for (const LayoutEntry& e : LayoutRegistry::instance().entries()) {
+    if (e.width == 2) continue;  // bvh2 is the binary tree the wide ones are checked against
+    out.push_back(e.name);
+    for (const ParamInfo& p : e.params)
+      if (p.type == ParamType::Choice)
+        for (const std::string& c : p.choices)
+          if (c != p.default_text) out.push_back(e.name + ":" + p.name + "=" + c);
+    for (const std::string& keys : e.props.test_variants) out.push_back(e.name + ":" + keys);
+  }
+  return out;
+}
+
+// The registry-wide wide-tree test on one scene: which layout variants go through the
+// tree of which pipeline. A variant made from the scene alone (from_scene: Embree's
+// own wide trees) is the same whatever the pipeline built: it goes through binned_sah's
+// tree only. The others, in the release build, through every pipeline of
+// every_pipeline(): the full product. Under the sanitizers that product is sampled by
+// the rule of `sampled` above, so that it grows by a constant per new builder, pass or
+// layout (docs/robustness.md): pipeline k goes through variant k mod V alone (a rotation
+// over the V variants made from the tree), and the three representative trees, lbvh,
+// binned_sah and sbvh (a Morton, a top-down and a spatial-split tree), through every
+// variant. Every kernel, scene and ray set either way.
+struct WideCheck {
+  std::string pipeline;
+  std::vector<std::string> layouts;
+};
+inline std::vector<WideCheck> wide_checks() {
+  std::vector<std::string> from_tree, from_scene;
+  for (const std::string& v : every_layout_variant())
+    (Layout::parse(v).entry->props.from_scene ? from_scene : from_tree).push_back(v);
+  const std::vector<std::string> pipelines = every_pipeline();
+  std::vector<WideCheck> out;
+  for (size_t k = 0; k < pipelines.size(); ++k) {
+    const std::string& p = pipelines[k];
+    const bool representative = p == "lbvh" || p == "binned_sah" || p == "sbvh";
+    WideCheck c{p, representative ? from_tree : sampled(from_tree, k)};
+    if (p == "binned_sah") c.layouts.insert(c.layouts.end(), from_scene.begin(), from_scene.end());
+    out.push_back(std::move(c));
   }
   return out;
 }

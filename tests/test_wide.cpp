@@ -1,20 +1,23 @@
-// Wide layouts (builders/collapse_wide.hpp, traversal/traverse_wide.hpp): the collapse
-// keeps every reference and box, is deterministic, the SAH collapse is never worse than
-// the greedy one by the wide SAH it minimizes, and every kernel on every layout gives
-// the binary kernel's closest hits bit for bit, and brute force's.
+// Wide layouts (layouts/layout.hpp, traversal/traverse_wide.hpp): every layout of the
+// registry keeps every reference and box, is deterministic (unless it is another
+// library's), and with every kernel gives the binary kernel's closest hits bit for bit,
+// and brute force's; the SAH collapse is never worse than the greedy one by the wide
+// SAH it minimizes (layouts/collapse.hpp).
 #include <catch2/catch.hpp>
 
 #include <algorithm>
 #include <cstring>
 #include <filesystem>
+#include <set>
 #include <string>
+#include <variant>
 #include <vector>
 
 #include "builders/builder.hpp"
-#include "builders/collapse_wide.hpp"
-#include "builders/embree.hpp"
 #include "core/error.hpp"
 #include "datasets/scenes.hpp"
+#include "layouts/collapse.hpp"
+#include "layouts/layout.hpp"
 #include "metrics/sah.hpp"
 #include "metrics/wide_stats.hpp"
 #include "traversal/rays.hpp"
@@ -28,9 +31,6 @@ using namespace bvhlab;
 
 namespace {
 
-const std::vector<std::string> kLayouts = {"bvh4:collapse=greedy", "bvh4:collapse=sah", "bvh8:collapse=greedy",
-                                           "bvh8:collapse=sah", "bvh8:collapse=sah,pack=1"};
-
 template <int W>
 std::string bytes_of(const WideTree<W>& t) {
   std::string b(t.nodes.size() * sizeof(WideNode<W>) + t.refs.size() * 4, '\0');
@@ -40,11 +40,13 @@ std::string bytes_of(const WideTree<W>& t) {
 }
 
 // The structure: every child index above its parent's and reached once, leaf ranges
-// tiling the triangle slots, the same multiset of references as the binary tree, and
-// every box holding what is below it.
+// tiling the triangle slots, the references of what it was made from (the binary
+// tree's, as a multiset; for a layout made from the scene alone, every included
+// triangle once, or at least once where it splits triangles), and every box holding
+// what is below it (where no triangle is split over leaves).
 template <int W>
-void check_wide(const WideTree<W>& w, const Tree& t, const Scene& s) {
-  if (t.nodes.empty()) {
+void check_wide(const WideTree<W>& w, const Tree& t, const Scene& s, bool from_scene = false) {
+  if (from_scene ? s.included_count() == 0 : t.nodes.empty()) {
     CHECK(w.nodes.empty());
     return;
   }
@@ -68,7 +70,7 @@ void check_wide(const WideTree<W>& w, const Tree& t, const Scene& s) {
         for (uint32_t r = n.child[k]; r < n.child[k] + n.count[k]; ++r) {
           ++slot_used[r];
           REQUIRE(w.refs[r] != kEmptySlot);
-          if (!t.spatial_splits) CHECK(b.contains(s.triangles[w.refs[r]].bounds()));
+          if (!w.spatial_splits) CHECK(b.contains(s.triangles[w.refs[r]].bounds()));
         }
       } else {
         REQUIRE(n.child[k] > i);
@@ -83,26 +85,42 @@ void check_wide(const WideTree<W>& w, const Tree& t, const Scene& s) {
   // Every slot in one leaf, or padding (kEmptySlot) that no leaf covers.
   for (size_t r = 0; r < w.refs.size(); ++r) CHECK(slot_used[r] == (w.refs[r] == kEmptySlot ? 0 : 1));
   CHECK(w.refs.size() % w.pack == 0);
-  std::vector<uint32_t> a, b = t.refs;
+  std::vector<uint32_t> a, b = from_scene ? test::included_ids(s) : t.refs;
   for (uint32_t r : w.refs)
     if (r != kEmptySlot) a.push_back(r);
   std::sort(a.begin(), a.end());
   std::sort(b.begin(), b.end());
+  if (from_scene && w.spatial_splits) a.erase(std::unique(a.begin(), a.end()), a.end());
   CHECK(a == b);
 }
 
-template <int W>
-void check_same_hits(const WideTree<W>& w, const Tree& t, const Scene& s, const std::vector<RaySet>& sets,
-                     Executor& exec) {
+// The binary kernel's hits of each set, which every wide tree of `t` must give.
+std::vector<std::vector<Hit>> binary_hits(const Tree& t, const Scene& s, const std::vector<RaySet>& sets, Executor& exec) {
   const Traverser binary(t, s);
+  std::vector<std::vector<Hit>> out;
+  for (const RaySet& set : sets) {
+    std::vector<Hit> ref(set.rays.size());
+    std::vector<RayCounters> cr(set.rays.size());
+    binary.trace_counted(set.rays, set.query, ref, cr, exec);
+    out.push_back(std::move(ref));
+  }
+  return out;
+}
+
+// Every kernel this CPU runs for width W: `want`'s hits bit for bit (closest hit: the
+// triangle, t, u and v; any hit: hit or miss), from the counting and the timing kernel.
+template <int W>
+void check_same_hits(const WideTree<W>& w, const Scene& s, const std::vector<RaySet>& sets,
+                     const std::vector<std::vector<Hit>>& want, Executor& exec) {
   for (Kernel k : available_kernels(W)) {
     INFO("kernel " << to_string(k));
     const WideTraverser<W> wide(w, s, k);
-    for (const RaySet& set : sets) {
+    for (size_t n = 0; n < sets.size(); ++n) {
+      const RaySet& set = sets[n];
+      const std::vector<Hit>& ref = want[n];
       INFO(set.name);
-      std::vector<Hit> ref(set.rays.size()), got(set.rays.size()), timed(set.rays.size());
-      std::vector<RayCounters> cr(set.rays.size()), cw(set.rays.size());
-      binary.trace_counted(set.rays, set.query, ref, cr, exec);
+      std::vector<Hit> got(set.rays.size()), timed(set.rays.size());
+      std::vector<RayCounters> cw(set.rays.size());
       wide.trace_counted(set.rays, set.query, got, cw, exec);
       wide.trace(set.rays, set.query, timed);
       size_t differ = 0;
@@ -119,15 +137,32 @@ void check_same_hits(const WideTree<W>& w, const Tree& t, const Scene& s, const 
   }
 }
 
+// A layout's wide tree made on one thread, and checked to be the same bytes made on 2
+// and 8 threads, unless the layout is another library's (LayoutProperties::reference).
+AnyWideTree make_deterministic(const Layout& l, const Tree& t, const Scene& s) {
+  Executor one(1);
+  AnyWideTree w = l.make(t, s, one);
+  if (l.entry->props.reference) return w;
+  for (unsigned threads : {2u, 8u}) {
+    INFO(threads << " threads");
+    Executor exec(threads);
+    const AnyWideTree again = l.make(t, s, exec);
+    std::visit([&](const auto& a) { CHECK(bytes_of(std::get<std::decay_t<decltype(a)>>(again)) == bytes_of(a)); }, w);
+  }
+  return w;
+}
+
 }  // namespace
 
 TEST_CASE("layouts parse with typed keys and name what is wrong", "[wide]") {
   const Layout l = Layout::parse("bvh8:collapse=greedy");
   CHECK(l.config.width == 8);
-  CHECK(l.config.collapse == Collapse::Greedy);
+  CHECK(l.config.collapse == "greedy");
   CHECK(l.text() == "bvh8:collapse=greedy,max_leaf_size=8,pack=4,ct=1,ci=1");
-  CHECK(Layout::parse("bvh4").config.collapse == Collapse::Sah);
+  CHECK(Layout::parse("bvh4").config.collapse == "sah");
   CHECK(Layout::parse("bvh2").config.width == 2);
+  CHECK(Layout::parse("bvh2").binary());
+  CHECK(Layout::parse("embree8").config.collapse == "embree");
   CHECK_THROWS_WITH(Layout::parse("bvh16"), Catch::Contains("unknown layout 'bvh16'"));
   CHECK_THROWS_WITH(Layout::parse("bvh4:collapse=best"), Catch::Contains("collapse"));
   CHECK_THROWS_WITH(Layout::parse("bvh4:leaf=3"), Catch::Contains("unknown key 'leaf'"));
@@ -137,36 +172,59 @@ TEST_CASE("layouts parse with typed keys and name what is wrong", "[wide]") {
   CHECK(pick_kernel(8, "scalar") == Kernel::Scalar);
 }
 
-TEST_CASE("every registered builder and pass, every layout and kernel: the binary kernel's hits bit for bit, "
-          "and brute force's",
+TEST_CASE("the layout registry: every entry parses by its name to its width, its canonical text reads back the same, "
+          "bvh2 makes no wide tree",
+          "[wide]") {
+  const Scene s = load_scene("proc:single", true);
+  const Tree t = test::median_tree(s, 1);
+  Executor exec(1);
+  for (const LayoutEntry& e : LayoutRegistry::instance().entries()) {
+    INFO(e.name);
+    const Layout l = Layout::parse(e.name);
+    CHECK(l.entry == &e);
+    CHECK(l.config.width == e.width);
+    CHECK(l.resolved["width"] == e.width);
+    CHECK(Layout::parse(l.text()).text() == l.text());
+    CHECK(l.binary() == (e.width == 2));
+    CHECK_FALSE(e.summary.empty());
+    if (l.binary()) CHECK_THROWS_WITH(l.make(t, s, exec), Catch::Contains("the binary tree itself"));
+    else CHECK(width_of(l.make(t, s, exec)) == int(e.width));
+  }
+}
+
+TEST_CASE("every registered builder and pass through every registered layout, every kernel: the binary kernel's "
+          "hits bit for bit, the structure, the same bytes at 1, 2 and 8 threads, and brute force's hits",
           "[wide][builders]") {
-  const std::vector<std::string> pipelines = test::every_pipeline();
+  // Which layouts go through which pipeline's tree: tests/test_trees.hpp (all of them
+  // in the release build, a fixed sample under the sanitizers).
+  const std::vector<test::WideCheck> checks = test::wide_checks();
+  const std::vector<std::string> variants = test::every_layout_variant();
+  std::set<std::string> checked;
   Executor exec(2);
   for (const char* name : {"cgal:bunny00", "cgal:fandisk", "proc:teapot_in_stadium:n=10", "proc:identical:n=50",
                            "proc:single"}) {
     const Scene s = load_scene(name, true);
     const BuildInput in = make_build_input(s);
     const auto sets = make_ray_sets(s, ray_set_names(), test::small_rays());
-    for (const std::string& p : pipelines) {
-      const Tree t = Pipeline::parse(p).run(s, in, exec);
+    for (const test::WideCheck& c : checks) {
+      const Tree t = Pipeline::parse(c.pipeline).run(s, in, exec);
       REQUIRE(check_tree(t, s).empty());
-      for (const std::string& lt : kLayouts) {
-        INFO(name << " / " << p << " / " << lt);
-        const LayoutConfig cfg = Layout::parse(lt).config;
-        if (cfg.width == 4) {
-          const WideTree<4> w = collapse_wide<4>(t, cfg);
-          check_wide(w, t, s);
-          check_same_hits(w, t, s, sets, exec);
-        } else {
-          const WideTree<8> w = collapse_wide<8>(t, cfg);
-          check_wide(w, t, s);
-          check_same_hits(w, t, s, sets, exec);
-        }
+      const std::vector<std::vector<Hit>> want = binary_hits(t, s, sets, exec);
+      for (const std::string& lt : c.layouts) {
+        INFO(name << " / " << c.pipeline << " / " << lt);
+        checked.insert(lt);
+        const Layout l = Layout::parse(lt);
+        std::visit(
+            [&](const auto& w) {
+              check_wide(w, t, s, l.entry->props.from_scene);
+              check_same_hits(w, s, sets, want, exec);
+            },
+            make_deterministic(l, t, s));
       }
     }
     // Brute force, once per scene, through the widest layout of one SAH tree.
     const Tree t = Pipeline::parse("binned_sah").run(s, in, exec);
-    const WideTree<8> w = collapse_wide<8>(t, Layout::parse("bvh8").config);
+    const WideTree<8> w = collapse_wide<8>(t, CollapseConfig{});
     const WideTraverser<8> wide(w, s, pick_kernel(8, ""));
     for (const RaySet& set : sets) {
       std::vector<Hit> hits(set.rays.size());
@@ -176,6 +234,7 @@ TEST_CASE("every registered builder and pass, every layout and kernel: the binar
       CHECK(a.fraction == 1.0);
     }
   }
+  CHECK(checked == std::set<std::string>(variants.begin(), variants.end()));  // none left out by the sampling
 }
 
 TEST_CASE("wide layouts on the edge-hitting corpus: rays through shared edges and vertices never miss, at every scale",
@@ -184,6 +243,7 @@ TEST_CASE("wide layouts on the edge-hitting corpus: rays through shared edges an
   const std::vector<std::pair<float, Vec3>> frames{
       {1.f, {0, 0, 0}}, {0x1p-10f, {0, 0, 0}}, {0x1p10f, {0, 0, 0}}, {0.1f, {0, 0, 0}}, {1e4f, {1e5f, 1e5f, 1e5f}}};
   const std::vector<Vec3> dirs{{0, 0, -1}, {0.25f, 0.25f, -1}, {1, 1, -1}, {0.3f, -0.7f, -0.2f}};
+  Executor exec(1);
   for (const auto& [scale, offset] : frames) {
     const Scene s = test::grid_scene(n, scale, offset);
     const Tree t = test::median_tree(s, 2);
@@ -196,21 +256,19 @@ TEST_CASE("wide layouts on the edge-hitting corpus: rays through shared edges an
           r.org = Vec3{float(i) * 0.25f * scale, float(j) * 0.25f * scale, 0.f} + offset - r.dir * 3.f;
           rays.push_back(r);
         }
-    for (const std::string& lt : kLayouts) {
-      const LayoutConfig cfg = Layout::parse(lt).config;
+    for (const std::string& lt : test::every_layout_variant()) {
+      const Layout l = Layout::parse(lt);
       auto misses = [&](const auto& w) {
+        using WT = std::decay_t<decltype(w)>;
         uint64_t m = 0;
-        for (Kernel k : available_kernels(int(cfg.width))) {
-          const std::decay_t<decltype(w)>& ww = w;
-          using WT = std::decay_t<decltype(ww)>;
-          const WideTraverser<WT::kWidth> trav(ww, s, k);
+        for (Kernel k : available_kernels(WT::kWidth)) {
+          const WideTraverser<WT::kWidth> trav(w, s, k);
           for (const Ray& r : rays) m += !trav.closest_hit(r).hit() + !trav.any_hit(r).hit();
         }
         return m;
       };
       INFO("scale " << scale << " " << lt);
-      if (cfg.width == 4) CHECK(misses(collapse_wide<4>(t, cfg)) == 0);
-      else CHECK(misses(collapse_wide<8>(t, cfg)) == 0);
+      CHECK(std::visit(misses, l.make(t, s, exec)) == 0);
     }
   }
 }
@@ -220,20 +278,21 @@ TEST_CASE("collapse: deterministic bytes, SAH collapse never above greedy's wide
   Executor exec(2);
   const Scene s = load_scene("cgal:armadillo", true);
   const BuildInput in = make_build_input(s);
+  CollapseConfig greedy, greedy1, sah1;  // collapse=sah, pack=4 by default
+  greedy.collapse = greedy1.collapse = Collapse::Greedy;
+  greedy1.pack = sah1.pack = 1;
   for (const char* p : {"binned_sah", "lbvh", "embree_medium", "median"}) {
     INFO(p);
     const Tree t = Pipeline::parse(p).run(s, in, exec);
     // pack=1: the SAH collapse minimizes the wide SAH of metrics/wide_stats.hpp itself.
-    const WideTree<8> g = collapse_wide<8>(t, Layout::parse("bvh8:collapse=greedy,pack=1").config);
-    const WideTree<8> a = collapse_wide<8>(t, Layout::parse("bvh8:collapse=sah,pack=1").config);
-    const WideTree<8> a2 = collapse_wide<8>(t, Layout::parse("bvh8:collapse=sah,pack=1").config);
+    const WideTree<8> g = collapse_wide<8>(t, greedy1);
+    const WideTree<8> a = collapse_wide<8>(t, sah1);
+    const WideTree<8> a2 = collapse_wide<8>(t, sah1);
     CHECK(bytes_of(a) == bytes_of(a2));
     Executor one(1), two(2);
-    CHECK(bytes_of(collapse_wide<8>(t, Layout::parse("bvh8:pack=1").config, two)) == bytes_of(a));
-    CHECK(bytes_of(collapse_wide<8>(t, Layout::parse("bvh8").config, two)) ==
-          bytes_of(collapse_wide<8>(t, Layout::parse("bvh8").config, one)));
-    CHECK(bytes_of(collapse_wide<4>(t, Layout::parse("bvh4:collapse=greedy").config, one)) ==
-          bytes_of(collapse_wide<4>(t, Layout::parse("bvh4:collapse=greedy").config, two)));
+    CHECK(bytes_of(collapse_wide<8>(t, sah1, two)) == bytes_of(a));
+    CHECK(bytes_of(collapse_wide<8>(t, CollapseConfig{}, two)) == bytes_of(collapse_wide<8>(t, CollapseConfig{}, one)));
+    CHECK(bytes_of(collapse_wide<4>(t, greedy, one)) == bytes_of(collapse_wide<4>(t, greedy, two)));
     const LayoutStats sg = wide_stats(g), sa = wide_stats(a);
     CHECK(sa.sah.cost <= sg.sah.cost * (1 + 1e-12));
     CHECK(sa.nodes < t.nodes.size() / 4);
@@ -241,7 +300,9 @@ TEST_CASE("collapse: deterministic bytes, SAH collapse never above greedy's wide
     CHECK(sa.memory_bytes == wide_memory_bytes(a));
     // Merging leaves only when it lowers the cost: with ct = 0 nothing is worth a node
     // above the leaves, and the SAH collapse then merges as far as max_leaf_size allows.
-    LayoutConfig merge = Layout::parse("bvh4:ct=0,max_leaf_size=16").config;
+    CollapseConfig merge;
+    merge.ct = 0.f;
+    merge.max_leaf_size = 16;
     const WideTree<4> m = collapse_wide<4>(t, merge);
     check_wide(m, t, s);
     const LayoutStats bin = binary_layout_stats(t);
@@ -250,10 +311,10 @@ TEST_CASE("collapse: deterministic bytes, SAH collapse never above greedy's wide
   }
   // An empty tree and a one-leaf tree.
   const Tree empty;
-  CHECK(collapse_wide<4>(empty, Layout::parse("bvh4").config).nodes.empty());
+  CHECK(collapse_wide<4>(empty, CollapseConfig{}).nodes.empty());
   const Scene one = load_scene("proc:single", true);
   const Tree leaf = Pipeline::parse("median").run(one, make_build_input(one), exec);
-  const WideTree<8> w = collapse_wide<8>(leaf, Layout::parse("bvh8").config);
+  const WideTree<8> w = collapse_wide<8>(leaf, CollapseConfig{});
   REQUIRE(w.nodes.size() == 1);
   CHECK(w.nodes[0].count[0] == 1);
   CHECK(w.nodes[0].empty(1));
@@ -300,44 +361,28 @@ TEST_CASE("eval --layout/--kernel: the kernel named in the result ran, forced ke
   CHECK_FALSE(std::filesystem::exists(dir + "/x.json"));
 }
 
-TEST_CASE("embree4 and embree8: Embree's own wide trees hold every triangle, stay in their boxes and give the binary "
-          "kernel's hits bit for bit with every kernel",
+TEST_CASE("embree4 and embree8: Embree's leaves hold at most max_leaf_size triangles (twice that under HIGH, whose "
+          "leaves may hold pieces of one triangle), and its limit of 32 is the key's",
           "[wide][embree]") {
+  // Their hits, structure and references: the registry-wide test above.
   Executor exec(2);
   for (const char* name : {"cgal:bunny00", "proc:teapot_in_stadium:n=10", "proc:identical:n=50", "proc:single"}) {
     const Scene s = load_scene(name, true);
-    const BuildInput in = make_build_input(s);
-    const auto sets = make_ray_sets(s, ray_set_names(), test::small_rays());
-    const Tree t = Pipeline::parse("binned_sah").run(s, in, exec);
     for (const char* lt : {"embree4", "embree8", "embree8:quality=low", "embree8:quality=high", "embree4:max_leaf_size=2"}) {
       INFO(name << " / " << lt);
       const Layout l = Layout::parse(lt);
-      REQUIRE(l.config.collapse == Collapse::Embree);
-      EmbreeConfig cfg;
-      cfg.quality = l.config.quality;
-      cfg.common.max_leaf_size = l.config.max_leaf_size;
-      auto check = [&](const auto& w) {
-        using WT = std::decay_t<decltype(w)>;
-        // Every included triangle at least once (HIGH may split one over leaves), nothing else.
-        std::vector<int> seen(s.triangle_count(), 0);
-        for (uint32_t r : w.refs)
-          if (r != kEmptySlot) ++seen[r];
-        for (uint32_t i = 0; i < s.triangle_count(); ++i) CHECK((seen[i] > 0) == !s.is_excluded(i));
-        if (cfg.quality != EmbreeQuality::High) {
-          // Each once, so the structure checks of a collapse apply (against the binary
-          // tree's references, which are every included triangle once too).
-          Tree ids;
-          ids.refs = t.refs;
-          ids.nodes = t.nodes;
-          check_wide(w, ids, s);
-        }
-        for (const WideNode<WT::kWidth>& n : w.nodes)
-          for (int k = 0; k < WT::kWidth; ++k)
-            if (n.is_leaf(k)) CHECK(n.count[k] <= cfg.common.max_leaf_size * (cfg.quality == EmbreeQuality::High ? 2u : 1u));
-        check_same_hits(w, t, s, sets, exec);
-      };
-      if (l.config.width == 4) check(build_embree_wide<4>(in, cfg, exec));
-      else check(build_embree_wide<8>(in, cfg, exec));
+      REQUIRE(l.config.collapse == "embree");
+      const bool high = l.resolved["quality"] == "high";
+      const uint32_t max_leaf = l.resolved["max_leaf_size"].get<uint32_t>() * (high ? 2u : 1u);
+      std::visit(
+          [&](const auto& w) {
+            using WT = std::decay_t<decltype(w)>;
+            CHECK(w.spatial_splits == high);
+            for (const WideNode<WT::kWidth>& n : w.nodes)
+              for (int k = 0; k < WT::kWidth; ++k)
+                if (n.is_leaf(k)) CHECK(n.count[k] <= max_leaf);
+          },
+          l.make(Tree{}, s, exec));
     }
   }
   CHECK_THROWS_AS(Layout::parse("embree8:max_leaf_size=33"), InputError);

@@ -16,7 +16,7 @@
 #include <variant>
 
 #include "builders/builder.hpp"
-#include "builders/collapse_wide.hpp"
+#include "layouts/layout.hpp"
 #include "core/child_process.hpp"
 #include "core/error.hpp"
 #include "core/tree_io.hpp"
@@ -85,21 +85,24 @@ Json judge_hits(const Scene& scene, const Tree& tree, const std::vector<Ray>& ra
   return out;
 }
 
-// The same rays through the 4- and 8-wide collapses of `tree`, each with the kernel
-// pick_kernel picks on this CPU. Every layout must give the binary kernel's closest
-// hits, so a layout whose hits equal bvh2's (judged already) is as right as they are;
-// only where they differ is it judged against the reference, which is costly. Adds
-// {"bvh4": {...}, "bvh8": {...}} to `out` and returns the first wrong layout's
-// message, or empty.
+// The same rays through every wide layout made from `tree` (the registry's, with their
+// defaults: the 4- and 8-wide collapses; Embree's trees of the scene say nothing of
+// it), each with the kernel pick_kernel picks on this CPU. Every layout must give the
+// binary kernel's closest hits, so a layout whose hits equal bvh2's (judged already) is
+// as right as they are; only where they differ is it judged against the reference,
+// which is costly. Adds {"bvh4": {...}, "bvh8": {...}} to `out` and returns the first
+// wrong layout's message, or empty.
 std::string trace_layouts(Json& out, const Scene& scene, const Tree& tree, const std::vector<Ray>& rays,
                           const std::vector<Hit>& binary, Executor& exec, const std::function<void(const Json&)>& say) {
   std::string wrong;
-  for (const char* name : {"bvh4", "bvh8"}) {
+  for (const LayoutEntry& e : LayoutRegistry::instance().entries()) {
+    if (e.width == 2 || e.props.from_scene) continue;
+    const std::string& name = e.name;
     const Layout l = Layout::parse(name);
     const Kernel k = pick_kernel(int(l.config.width), "");
     say({{"phase", std::string("collapse ") + name}});
     const auto t0 = std::chrono::steady_clock::now();
-    AnyWideTree wide = collapse_any(tree, l.config, exec);
+    AnyWideTree wide = l.make(tree, scene, exec);
     say({{"phase", std::string("trace ") + name + " (" + to_string(k) + ")"}});
     std::vector<Hit> hits(rays.size());
     std::visit(

@@ -1,13 +1,13 @@
 // Collapse of a binary tree to a wide one: greedy (Wald, Benthin, Boulos 2008, "Getting
 // rid of packets", section 3) and SAH-optimal by dynamic programming (Ylitie, Karras,
 // Laine 2017, "Efficient incoherent ray traversal on GPUs through compressed wide BVHs",
-// HPG, section 4.1). See collapse_wide.hpp for the rules and docs/layouts.md for the
-// cost that the SAH collapse minimizes.
+// HPG, section 4.1). See collapse.hpp for the rules and docs/layouts.md for the cost
+// that the SAH collapse minimizes. Registered as the layouts bvh4 and bvh8.
 //
 // Both are serial walks of the binary tree with every tie broken by position (the first
 // of equal children, the smaller left share of equal splits), so the wide tree is a pure
 // function of the binary tree and the config: the same bytes at any thread count.
-#include "builders/collapse_wide.hpp"
+#include "layouts/collapse.hpp"
 
 #include <algorithm>
 #include <limits>
@@ -16,41 +16,24 @@
 #include "core/error.hpp"
 #include "core/parallel.hpp"
 #include "builders/detail/huge_pages.hpp"
+#include "layouts/layout.hpp"
 
 namespace bvhlab {
 
 namespace {
 
-std::vector<Param<LayoutConfig>> layout_params() {
-  return {choice_param(&LayoutConfig::collapse, "collapse",
+std::vector<Param<CollapseConfig>> collapse_params() {
+  return {choice_param(&CollapseConfig::collapse, "collapse",
                        std::vector<std::pair<std::string, Collapse>>{{"sah", Collapse::Sah}, {"greedy", Collapse::Greedy}},
                        "sah: SAH-optimal by dynamic programming (Ylitie et al. 2017); greedy: open the largest child "
                        "(Wald et al. 2008)"),
-          integer_param(&LayoutConfig::max_leaf_size, "max_leaf_size", uint32_t(1), uint32_t(255),
+          integer_param(&CollapseConfig::max_leaf_size, "max_leaf_size", uint32_t(1), uint32_t(255),
                         "sah: the largest leaf that merging a subtree may make (binary leaves stay whole)"),
-          choice_param(&LayoutConfig::pack, "pack", std::vector<std::pair<std::string, uint32_t>>{{"4", 4u}, {"1", 1u}},
+          choice_param(&CollapseConfig::pack, "pack", std::vector<std::pair<std::string, uint32_t>>{{"4", 4u}, {"1", 1u}},
                        "leaves start at multiples of this, for the SIMD kernels' four-triangle tests (1: no padding, "
                        "triangle by triangle)"),
-          number_param(&LayoutConfig::ct, "ct", 0.f, 1e6f, "sah: cost of a wide-node visit"),
-          number_param(&LayoutConfig::ci, "ci", 0.f, 1e6f, "sah: cost of one triangle test")};
-}
-
-std::vector<Param<LayoutConfig>> embree_layout_params() {
-  return {choice_param(&LayoutConfig::quality, "quality",
-                       std::vector<std::pair<std::string, EmbreeQuality>>{
-                           {"medium", EmbreeQuality::Medium}, {"low", EmbreeQuality::Low}, {"high", EmbreeQuality::High}},
-                       "rtcBuildBVH's quality: low (Morton), medium (binned SAH), high (with spatial splits)"),
-          integer_param(&LayoutConfig::max_leaf_size, "max_leaf_size", uint32_t(1), uint32_t(32),
-                        "Embree's largest leaf (its limit is 32)"),
-          number_param(&LayoutConfig::ct, "ct", 0.f, 1e6f, "Embree's traversal cost"),
-          number_param(&LayoutConfig::ci, "ci", 1e-6f, 1e6f, "Embree's intersection cost")};
-}
-
-uint32_t width_of(const std::string& name) {
-  if (name == "bvh2") return 2;
-  if (name == "bvh4" || name == "embree4") return 4;
-  if (name == "bvh8" || name == "embree8") return 8;
-  return 0;
+          number_param(&CollapseConfig::ct, "ct", 0.f, 1e6f, "sah: cost of a wide-node visit"),
+          number_param(&CollapseConfig::ci, "ci", 0.f, 1e6f, "sah: cost of one triangle test")};
 }
 
 // References below each binary node (duplicates of spatial splits counted).
@@ -73,6 +56,7 @@ template <int W, class SlotsOf, class IsLeafSlot>
 WideTree<W> emit(const Tree& tree, uint32_t pack, SlotsOf&& slots_of, IsLeafSlot&& is_leaf_slot, Executor& exec) {
   WideTree<W> out;
   out.pack = pack;
+  out.spatial_splits = tree.spatial_splits;
   if (tree.nodes.empty()) return out;
   out.bounds = tree.nodes[0].bounds;
   const detail::HugeBuffer<uint32_t> below = subtree_refs(tree);
@@ -193,7 +177,7 @@ WideTree<W> collapse_greedy(const Tree& tree, uint32_t pack, Executor& exec) {
 // cost(n, i-1), best split of i roots between n's two children). Areas unnormalized:
 // the argmins are the same as with root-normalized ones.
 template <int W>
-WideTree<W> collapse_sah(const Tree& tree, const LayoutConfig& cfg, Executor& exec) {
+WideTree<W> collapse_sah(const Tree& tree, const CollapseConfig& cfg, Executor& exec) {
   const size_t n_nodes = tree.nodes.size();
   constexpr double kInf = std::numeric_limits<double>::infinity();
   // Every entry is written before it is read (children first), so none is filled.
@@ -265,77 +249,38 @@ WideTree<W> collapse_sah(const Tree& tree, const LayoutConfig& cfg, Executor& ex
 
 }  // namespace
 
-Layout Layout::parse(const std::string& text) {
-  const auto colon = text.find(':');
-  const std::string name = colon == std::string::npos ? text : text.substr(0, colon);
-  const uint32_t width = width_of(name);
-  if (width == 0)
-    throw InputError("layout '" + text + "': unknown layout '" + name + "'; layouts: bvh2, bvh4, bvh8, embree4, embree8");
-  Layout l;
-  l.name = name;
-  ParamReader r("layout " + name,
-                colon == std::string::npos ? std::map<std::string, std::string>{}
-                                           : split_key_values(text.substr(colon + 1), "layout " + name));
-  if (width == 2) {
-    r.finish({});
-  } else if (name.rfind("embree", 0) == 0) {
-    l.config = read_params(embree_layout_params(), r);
-    l.config.collapse = Collapse::Embree;
-  } else {
-    l.config = read_params(layout_params(), r);
-  }
-  l.config.width = width;
-  l.resolved = nlohmann::ordered_json{{"name", name}, {"width", width}};
-  for (auto& [k, v] : r.resolved().items()) l.resolved[k] = v;
-  return l;
-}
-
-std::string Layout::text() const {
-  std::string s = name;
-  const char* sep = ":";
-  for (auto& [k, v] : resolved.items()) {
-    if (k == "name" || k == "width") continue;
-    s += sep + k + "=" + (v.is_string() ? v.get<std::string>() : format_number(v.get<double>()));
-    sep = ",";
-  }
-  return s;
-}
-
-const std::vector<LayoutInfo>& layout_infos() {
-  static const std::vector<LayoutInfo> infos = [] {
-    const std::vector<ParamInfo> wide = param_infos(layout_params());
-    return std::vector<LayoutInfo>{
-        {"bvh2", "the binary tree as built and stored (the tree file's layout)", {}},
-        {"bvh4", "4 children per node, child boxes as structure of arrays (SSE kernel)", wide},
-        {"bvh8", "8 children per node, child boxes as structure of arrays (AVX2 / AVX-512 kernels)", wide},
-        {"embree4", "Embree's own 4-wide tree of the scene (rtcBuildBVH, branching factor 4), in bvh4's node layout",
-         param_infos(embree_layout_params())},
-        {"embree8", "Embree's own 8-wide tree of the scene (rtcBuildBVH, branching factor 8), in bvh8's node layout",
-         param_infos(embree_layout_params())}};
-  }();
-  return infos;
-}
-
 template <int W>
-WideTree<W> collapse_wide(const Tree& tree, const LayoutConfig& cfg, Executor& exec) {
-  BVHLAB_CHECK(cfg.collapse != Collapse::Embree);  // Embree's wide trees come from the scene (builders/embree.hpp)
+WideTree<W> collapse_wide(const Tree& tree, const CollapseConfig& cfg, Executor& exec) {
   return cfg.collapse == Collapse::Greedy ? collapse_greedy<W>(tree, cfg.pack, exec) : collapse_sah<W>(tree, cfg, exec);
 }
-template WideTree<4> collapse_wide<4>(const Tree&, const LayoutConfig&, Executor&);
-template WideTree<8> collapse_wide<8>(const Tree&, const LayoutConfig&, Executor&);
+template WideTree<4> collapse_wide<4>(const Tree&, const CollapseConfig&, Executor&);
+template WideTree<8> collapse_wide<8>(const Tree&, const CollapseConfig&, Executor&);
 
 template <int W>
-WideTree<W> collapse_wide(const Tree& tree, const LayoutConfig& cfg) {
+WideTree<W> collapse_wide(const Tree& tree, const CollapseConfig& cfg) {
   Executor exec(1);
   return collapse_wide<W>(tree, cfg, exec);
 }
-template WideTree<4> collapse_wide<4>(const Tree&, const LayoutConfig&);
-template WideTree<8> collapse_wide<8>(const Tree&, const LayoutConfig&);
+template WideTree<4> collapse_wide<4>(const Tree&, const CollapseConfig&);
+template WideTree<8> collapse_wide<8>(const Tree&, const CollapseConfig&);
 
-AnyWideTree collapse_any(const Tree& tree, const LayoutConfig& cfg, Executor& exec) {
-  if (cfg.width == 4) return collapse_wide<4>(tree, cfg, exec);
-  BVHLAB_CHECK_EQ(cfg.width, 8u);
-  return collapse_wide<8>(tree, cfg, exec);
+namespace {
+
+// bvh4 and bvh8: the same keys, W the width.
+template <int W>
+LayoutEntry collapse_entry(const char* name, const char* summary) {
+  return layout_entry<CollapseConfig>(
+      name, uint32_t(W), summary, collapse_params(),
+      [](const Tree& tree, const Scene&, const CollapseConfig& cfg, Executor& exec) -> AnyWideTree {
+        return collapse_wide<W>(tree, cfg, exec);
+      },
+      [](const CollapseConfig& cfg) { return std::string(to_string(cfg.collapse)); });
 }
+
+BVHLAB_REGISTER_LAYOUT(collapse_entry<4>("bvh4", "4 children per node, child boxes as structure of arrays (SSE kernel)"));
+BVHLAB_REGISTER_LAYOUT(
+    collapse_entry<8>("bvh8", "8 children per node, child boxes as structure of arrays (AVX2 / AVX-512 kernels)"));
+
+}  // namespace
 
 }  // namespace bvhlab
