@@ -1,6 +1,6 @@
 // `bvhlab builders [--json]`: every builder and pass with its parameters, defaults,
-// ranges and properties, from the one registry, then the layouts (--layout) with theirs,
-// from the layout registry.
+// ranges and properties, from the one registry, then the layouts (--layout) with theirs
+// from the layout registry; --json adds the ray sets (measure/registry_json.cpp).
 #include <iomanip>
 #include <iostream>
 

@@ -89,7 +89,7 @@ namespace {
 
 Json ray_set_json(const RaySetEval& s, const EvalResult& r) {
   Json j = {{"count", s.count},
-            {"query", s.query == Query::ClosestHit ? "closest" : "any"},
+            {"query", query_name(s.query)},
             {"node_tests", {{"mean", s.node_tests.mean}, {"p99", s.node_tests.p99}, {"max", s.node_tests.max}}},
             {"tri_tests", {{"mean", s.tri_tests.mean}, {"p99", s.tri_tests.p99}, {"max", s.tri_tests.max}}},
             {"node_visits", {{"mean", s.node_visits.mean}, {"p99", s.node_visits.p99}, {"max", s.node_visits.max}}},
@@ -106,8 +106,9 @@ Json ray_set_json(const RaySetEval& s, const EvalResult& r) {
             {"time_ms_all_threads", timing_json(s.time_all_threads)},
             {"mrays_per_s", s.mrays_per_s},
             {"mrays_per_s_all_threads", s.mrays_per_s_all_threads}};
-  if (ray_set_uses_camera(s.name)) j["camera"] = camera_json(r.camera);
-  if (s.name == "shadow" || s.name == "diffuse" || s.name == "ao") j["seeds_refused"] = s.seeds_refused;
+  const RaySetInfo& info = ray_set_info(s.name);
+  if (info.uses_camera) j["camera"] = camera_json(r.camera);
+  if (info.needs_primary_hits) j["seeds_refused"] = s.seeds_refused;
   return j;
 }
 

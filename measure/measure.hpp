@@ -94,8 +94,8 @@ struct EvalRun {
 EvalRun eval_tree(const Scene& scene, const Tree& tree, const std::string& pipeline, const Json& tree_name,
                   const EvalSpec& spec, unsigned threads, float ct, float ci, EvalResult* kept = nullptr);
 
-// `bvhlab builders --json` (bvhlab.builders/1): the registry's stages, and the layout
-// registry's layouts (measure/registry_json.cpp).
+// `bvhlab builders --json` (bvhlab.builders/1): the registry's stages, the layout
+// registry's layouts and the ray-set table (measure/registry_json.cpp).
 Json builders_json();
 
 std::vector<std::string> split_list(const std::string& s);

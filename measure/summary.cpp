@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <iomanip>
 #include <iostream>
+#include <limits>
 #include <map>
 #include <sstream>
 #include <tuple>
@@ -12,6 +13,7 @@
 #include "builders/builder.hpp"
 #include "core/error.hpp"
 #include "measure/results_csv.hpp"
+#include "traversal/rays.hpp"
 
 namespace bvhlab {
 namespace {
@@ -55,6 +57,18 @@ std::string layout_of(const Json& r) {
   return l.value("width", 2u) == 2 ? name : name + ":collapse=" + l.value("collapse", "?");
 }
 
+// Ray sets in the order of tables and charts (the ray-set table's `order`, which plot
+// follows too); a set the table does not know (a file of another version) after them,
+// in the order given.
+void sort_ray_sets(std::vector<std::string>& sets) {
+  auto order = [](const std::string& name) {
+    for (const RaySetInfo& r : ray_set_table())
+      if (name == r.name) return r.order;
+    return std::numeric_limits<int>::max();
+  };
+  std::stable_sort(sets.begin(), sets.end(), [&](const std::string& a, const std::string& b) { return order(a) < order(b); });
+}
+
 struct Row {
   std::vector<std::string> cells;
   std::vector<std::string> sub;  // indented lines under the row
@@ -78,12 +92,13 @@ class Table {
     // One column more only where it tells rows apart: a sweep of one layout reads as before.
     layouts_ = layouts.size() > 1;
     if (layouts_) head_.insert(head_.begin() + 2, "layout");
-    if (markdown_) {  // a column per ray set, in first-seen order
+    if (markdown_) {  // a column per ray set
       head_.pop_back();
       for (const Json& r : results)
         if (r.contains("rays"))
           for (const auto& [set, _] : r["rays"].items())
             if (std::find(sets_.begin(), sets_.end(), set) == sets_.end()) sets_.push_back(set);
+      sort_ray_sets(sets_);
       for (const auto& set : sets_) head_.push_back(set + " Mrays/s");
     }
     for (const Json& r : results) add(r);
@@ -127,8 +142,12 @@ class Table {
         row.cells.push_back(r.contains("rays") && r["rays"].contains(set) ? fixed(r["rays"][set]["mrays_per_s"].get<double>(), 2)
                                                                          : "");
     }
-    if (r.contains("rays"))
-      for (const auto& [set, rs] : r["rays"].items()) row.sub.push_back(ray_line(r, set, rs));
+    if (r.contains("rays")) {
+      std::vector<std::string> sets;
+      for (const auto& [set, _] : r["rays"].items()) sets.push_back(set);
+      sort_ray_sets(sets);
+      for (const std::string& set : sets) row.sub.push_back(ray_line(r, set, r["rays"][set]));
+    }
     rows_.push_back(std::move(row));
     add_native_rows(r, scene, b);
   }

@@ -136,7 +136,7 @@ TEST_CASE("cli: running out of memory names the stage, pipeline and scene, exit 
 #endif
 }
 
-TEST_CASE("cli: builders lists the layouts with their parameters, as text and JSON", "[cli][layouts]") {
+TEST_CASE("cli: builders lists the layouts with their parameters, as text and JSON, and the ray sets", "[cli][layouts]") {
   const CmdResult t = run_cmd({"builders"});
   REQUIRE(t.code == 0);
   for (const char* name : {"layout  bvh2\n", "layout  bvh4\n", "layout  bvh8\n", "layout  embree4\n", "layout  embree8\n"})
@@ -192,6 +192,21 @@ TEST_CASE("cli: builders lists the layouts with their parameters, as text and JS
     const bool embree = l["name"].get<std::string>().rfind("embree", 0) == 0;
     CHECK(l["reference"] == embree);
     CHECK(l["from_scene"] == embree);
+  }
+  // The ray-set table: generation order, the query each is traced with, and the order
+  // of tables and charts (plot's).
+  const auto& sets = all["ray_sets"];
+  REQUIRE(sets.size() == 5);
+  const char* names[] = {"primary", "shadow", "diffuse", "ao", "random"};
+  const char* queries[] = {"closest", "any", "closest", "any", "closest"};
+  const int order[] = {0, 2, 1, 3, 4};
+  for (size_t k = 0; k < 5; ++k) {
+    INFO(sets[k].dump());
+    CHECK(sets[k]["name"] == names[k]);
+    CHECK(sets[k]["query"] == queries[k]);
+    CHECK(sets[k]["needs_primary_hits"] == (k >= 1 && k <= 3));
+    CHECK(sets[k]["uses_camera"] == (k != 4));
+    CHECK(sets[k]["order"] == order[k]);
   }
 }
 

@@ -112,11 +112,13 @@ EvalResult evaluate(const Scene& scene, const Tree& tree, const std::vector<std:
                     const EvalOptions& opt, const RayTracer* tracer) {
   std::set<std::string> seen;
   bool need_oracle = opt.embree_native || scene.included_count() > opt.brute_force_max;
+  bool secondary = false;  // some set starts at the primary hits
   for (const auto& n : ray_sets) {
-    ray_set_query(n);  // throws InputError on unknown names
+    const RaySetInfo& info = ray_set_info(n);  // throws InputError on unknown names
     if (!seen.insert(n).second) throw InputError("ray set '" + n + "' given twice");
-    need_oracle |= (n == "shadow" || n == "diffuse" || n == "ao");
+    secondary |= info.needs_primary_hits;
   }
+  need_oracle |= secondary;
   Executor exec(opt.threads);
   EvalResult res;
   res.threads = exec.threads();
@@ -133,10 +135,7 @@ EvalResult evaluate(const Scene& scene, const Tree& tree, const std::vector<std:
   if (!bounds.is_empty()) res.camera = make_camera(bounds, opt.rays);
   // The oracle answered a refused primary ray as a miss, so no secondary ray starts there.
   uint64_t seeds_refused = 0;
-  if (!bounds.is_empty() && std::any_of(ray_sets.begin(), ray_sets.end(), [](const std::string& n) {
-        return n == "shadow" || n == "diffuse" || n == "ao";
-      }))
-    seeds_refused = count_refused(make_primary(bounds, opt.rays).rays);
+  if (!bounds.is_empty() && secondary) seeds_refused = count_refused(make_primary(bounds, opt.rays).rays);
 
   for (const RaySet& s : sets) {
     RaySetEval r;
@@ -163,7 +162,7 @@ EvalResult evaluate(const Scene& scene, const Tree& tree, const std::vector<std:
     r.ties = a.ties;
     r.reference_kind = a.reference_kind;
     if (a.reference_kind == "embree") r.reference_refused = count_refused(s.rays);
-    if (s.name == "shadow" || s.name == "diffuse" || s.name == "ao") r.seeds_refused = seeds_refused;
+    if (ray_set_info(s.name).needs_primary_hits) r.seeds_refused = seeds_refused;
     r.disagreements = std::move(a.disagreements);
 
     r.time_single = time_runs(opt.timing_repeats, [&] { trav.trace(s.rays, s.query, hits); });

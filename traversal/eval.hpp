@@ -76,8 +76,9 @@ struct RaySetEval {
   // Rays of this set the reference answered as misses because Embree refuses them (0
   // against brute force, which refuses nothing).
   uint64_t reference_refused = 0;
-  // shadow, diffuse, ao: primary rays the oracle refused, so no ray of this set starts
-  // at their hits (all of them on scenes beyond Embree's range); 0 for primary, random.
+  // A set from the primary hits (RaySetInfo::needs_primary_hits: shadow, diffuse, ao):
+  // primary rays the oracle refused, so no ray of this set starts at their hits (all of
+  // them on scenes beyond Embree's range); 0 for the others (primary, random).
   uint64_t seeds_refused = 0;
   uint64_t ties = 0;                         // Embree named another triangle at our t (reference.hpp)
   std::string reference_kind;                // "brute_force" or "embree"

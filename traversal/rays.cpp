@@ -115,18 +115,7 @@ uint64_t Rng::next_u64() {
 
 float Rng::next_float() { return float(next_u64() >> 40) * 0x1p-24f; }
 
-const std::vector<std::string>& ray_set_names() {
-  static const std::vector<std::string> names{"primary", "shadow", "diffuse", "ao", "random"};
-  return names;
-}
-
-Query ray_set_query(const std::string& name) {
-  if (name == "shadow" || name == "ao") return Query::AnyHit;
-  if (name == "primary" || name == "diffuse" || name == "random") return Query::ClosestHit;
-  std::string valid;
-  for (const auto& n : ray_set_names()) valid += (valid.empty() ? "" : ", ") + n;
-  throw InputError("unknown ray set '" + name + "' (valid: " + valid + ")");
-}
+const char* query_name(Query q) { return q == Query::ClosestHit ? "closest" : "any"; }
 
 const std::vector<std::string>& camera_names() {
   static const std::vector<std::string> names{"framed", "legacy"};
@@ -142,8 +131,6 @@ CameraKind parse_camera(const std::string& name) {
   for (const auto& n : camera_names()) valid += (valid.empty() ? "" : ", ") + n;
   throw InputError("unknown camera '" + name + "' (valid: " + valid + ")");
 }
-
-bool ray_set_uses_camera(const std::string& name) { return name != "random"; }
 
 Camera default_camera(const Aabb& bounds, uint32_t width, uint32_t height) {
   const Frame f = scene_frame(bounds);
@@ -328,13 +315,42 @@ RaySet make_ao(const Scene& scene, const RaySet& primary, std::span<const Hit> h
   return s;
 }
 
+const std::vector<RaySetInfo>& ray_set_table() {
+  using Hits = std::span<const Hit>;
+  static const std::vector<RaySetInfo> table{
+      {"primary", Query::ClosestHit, false, true, 0,
+       [](const Scene&, const RaySet& primary, Hits, const RaySetOptions&) { return primary; }},
+      {"shadow", Query::AnyHit, true, true, 2, make_shadow},
+      {"diffuse", Query::ClosestHit, true, true, 1, make_diffuse},
+      {"ao", Query::AnyHit, true, true, 3, make_ao},
+      {"random", Query::ClosestHit, false, false, 4,
+       [](const Scene& scene, const RaySet&, Hits, const RaySetOptions& opt) { return make_random(scene.bounds(), opt); }}};
+  return table;
+}
+
+const RaySetInfo& ray_set_info(const std::string& name) {
+  for (const RaySetInfo& r : ray_set_table())
+    if (name == r.name) return r;
+  std::string valid;
+  for (const auto& n : ray_set_names()) valid += (valid.empty() ? "" : ", ") + n;
+  throw InputError("unknown ray set '" + name + "' (valid: " + valid + ")");
+}
+
+const std::vector<std::string>& ray_set_names() {
+  static const std::vector<std::string> names = [] {
+    std::vector<std::string> v;
+    for (const RaySetInfo& r : ray_set_table()) v.push_back(r.name);
+    return v;
+  }();
+  return names;
+}
+
+Query ray_set_query(const std::string& name) { return ray_set_info(name).query; }
+
 std::vector<RaySet> make_ray_sets(const Scene& scene, const std::vector<std::string>& names, const RaySetOptions& opt,
                                   const EmbreeScene* oracle) {
   bool need_hits = false;
-  for (const auto& n : names) {
-    ray_set_query(n);  // validates
-    need_hits |= (n == "shadow" || n == "diffuse" || n == "ao");
-  }
+  for (const auto& n : names) need_hits |= ray_set_info(n).needs_primary_hits;  // validates
   const Aabb bounds = scene.bounds();
   const RaySet primary = make_primary(bounds, opt);
   std::vector<Hit> hits;
@@ -351,13 +367,7 @@ std::vector<RaySet> make_ray_sets(const Scene& scene, const std::vector<std::str
     hits.resize(primary.rays.size());
   }
   std::vector<RaySet> out;
-  for (const auto& n : names) {
-    if (n == "primary") out.push_back(primary);
-    else if (n == "shadow") out.push_back(make_shadow(scene, primary, hits, opt));
-    else if (n == "diffuse") out.push_back(make_diffuse(scene, primary, hits, opt));
-    else if (n == "ao") out.push_back(make_ao(scene, primary, hits, opt));
-    else out.push_back(make_random(bounds, opt));
-  }
+  for (const auto& n : names) out.push_back(ray_set_info(n).make(scene, primary, hits, opt));
   return out;
 }
 

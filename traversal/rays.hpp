@@ -83,9 +83,31 @@ struct RaySet {
   std::vector<Ray> rays;
 };
 
-// "primary", "shadow", "diffuse", "ao", "random", in that order.
-const std::vector<std::string>& ray_set_names();
+// "closest" or "any", as results and `bvhlab builders --json` name a query.
+const char* query_name(Query q);
+
+// One kind of ray set, as the one table of them (ray_set_table) describes it; eval, the
+// result JSON, the experiment runner, the summary and `bvhlab builders --json` (which
+// plot reads) go by it. A new ray set is one entry there plus its generator.
+struct RaySetInfo {
+  const char* name;
+  Query query;              // closest or any hit
+  bool needs_primary_hits;  // starts at the primary rays' closest hits (a secondary set: shadow, diffuse, ao)
+  bool uses_camera;         // its rays come from the primary camera: primary and the sets from its hits
+  int order;                // its place in tables and charts (summary, plot): primary, diffuse, shadow, ao, random
+  // Its rays, from the scene, the primary set and (for a set that needs them) the
+  // primary hits, hits[i] answering primary.rays[i] (misses otherwise).
+  RaySet (*make)(const Scene& scene, const RaySet& primary, std::span<const Hit> hits, const RaySetOptions& opt);
+};
+
+// Every ray set: primary, shadow, diffuse, ao, random, in that order (the order of
+// ray_set_names; `order` is the one for display).
+const std::vector<RaySetInfo>& ray_set_table();
 // Throws InputError naming the set and listing the valid ones.
+const RaySetInfo& ray_set_info(const std::string& name);
+// The table's names, in its order.
+const std::vector<std::string>& ray_set_names();
+// ray_set_info(name).query.
 Query ray_set_query(const std::string& name);
 
 // Pixel (i, j) of a width x height image looks along
@@ -109,8 +131,6 @@ double camera_fov_x_deg(const Camera& c);
 double camera_fov_y_deg(const Camera& c);
 Camera default_camera(const Aabb& bounds, uint32_t width, uint32_t height);  // the legacy camera
 Vec3 default_light(const Aabb& bounds);
-// Whether the set's rays come from the camera: primary, and the sets that start at its hits.
-bool ray_set_uses_camera(const std::string& name);
 
 RaySet make_primary(const Aabb& bounds, const RaySetOptions& opt);
 RaySet make_random(const Aabb& bounds, const RaySetOptions& opt);
