@@ -8,7 +8,7 @@
 set(_bvhlab_long_tests
     "10^6 triangles" "a valid tree for a million triangles" "deterministic across thread counts and runs"
     "watertight-edge corpus" "lbvh:split: valid" "mutated mesh files" "traversal equals brute force"
-    "every layout and kernel" "converted in parallel" "treelet never increases")
+    "every registered layout" "converted in parallel" "treelet never increases")
 # A test that compares two timings of its own runs alone: started beside the long
 # multi-threaded ones, the advise test's prediction (timed while another core built a
 # 10^6-triangle tree) missed its measurement by 31% on a fresh clone.
