@@ -32,9 +32,26 @@ Scene read_om(const std::string& path, const std::string& data) {
     }
     ReadResult res;
     std::vector<uint32_t> idx;
+    // Each face's halfedge loop is walked by hand, not with OpenMesh's circulator: the
+    // reader stores a damaged file's next-halfedge links as they are (its checks are
+    // assertions, compiled out under NDEBUG), and a loop that never closes, or runs
+    // off the halfedge array, would spin until the deadline. A face has at most as
+    // many corners as the mesh has halfedges.
+    const size_t n_he = mesh.n_halfedges(), n_v = mesh.n_vertices();
+    auto valid_he = [&](OpenMesh::HalfedgeHandle h) { return h.is_valid() && size_t(h.idx()) < n_he; };
     for (auto fh : mesh.faces()) {
       idx.clear();
-      for (auto vh : mesh.fv_range(fh)) idx.push_back(static_cast<uint32_t>(vh.idx()));
+      const OpenMesh::HalfedgeHandle h0 = mesh.halfedge_handle(fh);
+      if (!valid_he(h0)) fail(path, "is malformed (a face of the .om file has no valid halfedge)");
+      OpenMesh::HalfedgeHandle h = h0;
+      do {
+        const OpenMesh::VertexHandle vh = mesh.to_vertex_handle(h);
+        if (!vh.is_valid() || size_t(vh.idx()) >= n_v || idx.size() >= n_he)
+          fail(path, "is malformed (a face's halfedge loop in the .om file does not close)");
+        idx.push_back(static_cast<uint32_t>(vh.idx()));
+        h = mesh.next_halfedge_handle(h);
+        if (!valid_he(h)) fail(path, "is malformed (a face's halfedge loop in the .om file does not close)");
+      } while (h != h0);
       if (idx.size() >= 3) fan(pts, idx.data(), idx.size(), res.triangles);
     }
     return res;

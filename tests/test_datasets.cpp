@@ -10,6 +10,7 @@
 
 #include <algorithm>
 #include <bit>
+#include <chrono>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
@@ -303,6 +304,25 @@ TEST_CASE("every file format reads as a soup in file order", "[datasets]") {
     Scene s = load_scene(p, true);
     CHECK(s.triangle_count() == 3);
     CHECK(s.bounds() == Aabb{{0, 0, 0}, {2, 1, 0}});
+  }
+  SECTION("OM whose face loop never closes: refused at once, not at the read's deadline") {
+    // A damaged file's next-halfedge links are stored as they are; fuzzing found such
+    // files spinning OpenMesh's face circulator until the 10 s deadline.
+    OpenMesh::PolyMesh_ArrayKernelT<> m;
+    auto v0 = m.add_vertex({0, 0, 0}), v1 = m.add_vertex({1, 0, 0}), v2 = m.add_vertex({0, 1, 0});
+    const auto f = m.add_face(v0, v1, v2);
+    const auto h0 = m.halfedge_handle(f), h1 = m.next_halfedge_handle(h0), h2 = m.next_halfedge_handle(h1);
+    m.set_next_halfedge_handle(h2, h1);  // h1 -> h2 -> h1 ...: never back to h0
+    const std::string p = (dir.path / "open_loop.om").string();
+    REQUIRE(OpenMesh::IO::write_mesh(m, p));
+    const auto t0 = std::chrono::steady_clock::now();
+    try {
+      (void)load_scene(p, true);
+      FAIL("a face loop that does not close was loaded");
+    } catch (const InputError& e) {
+      CHECK_THAT(e.what(), Catch::Contains("open_loop.om") && Catch::Contains("does not close"));
+    }
+    CHECK(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() < 5.0);
   }
   SECTION("COFF with colours, 4OFF, counts on the keyword line") {
     Scene c = load_scene(dir.write("c.off", "COFF\n3 1 0\n0 0 0 255 0 0 255\n1 0 0 0 255 0 255\n0 1 0 0 0 0 255\n"
