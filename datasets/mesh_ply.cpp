@@ -47,8 +47,15 @@ bool ply_integer_type(std::string_view t) { return ply_type(t) && t != "float" &
 PlyHeader parse_ply_header(const std::string& path, const std::string& data) {
   if (data.compare(0, 3, "ply") != 0 || data.size() < 4 || (data[3] != '\n' && data[3] != '\r'))
     fail(path, "does not start with the 'ply' magic line");
-  const size_t end = data.find("end_header");
-  if (end == std::string::npos || end > (1u << 20)) fail(path, "PLY header has no 'end_header'");
+  // The first 'end_header' that is a whole line: OpenMesh's reader looks for exactly
+  // that line and spins for ever on a file that has only, say, 'end_header_header'.
+  size_t end = data.find("end_header");
+  auto whole_line = [&](size_t at) {
+    const size_t after = at + 10;
+    return data[at - 1] == '\n' && (after == data.size() || data[after] == '\n' || data[after] == '\r');
+  };
+  while (end != std::string::npos && end <= (1u << 20) && !whole_line(end)) end = data.find("end_header", end + 1);
+  if (end == std::string::npos || end > (1u << 20)) fail(path, "PLY header has no 'end_header' line");
   PlyHeader h;
   h.body = data.find('\n', end);
   h.body = h.body == std::string::npos ? data.size() : h.body + 1;

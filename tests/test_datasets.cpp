@@ -28,6 +28,10 @@
 #include "datasets/detail.hpp"
 #include "datasets/scenes.hpp"
 
+// Each test file's names live in a namespace of their own, so that the files can be
+// compiled together (tests/CMakeLists.txt: a unity build).
+namespace test_datasets_cases {
+
 namespace fs = std::filesystem;
 using namespace bvhlab;
 
@@ -321,6 +325,21 @@ TEST_CASE("every file format reads as a soup in file order", "[datasets]") {
       FAIL("a face loop that does not close was loaded");
     } catch (const InputError& e) {
       CHECK_THAT(e.what(), Catch::Contains("open_loop.om") && Catch::Contains("does not close"));
+    }
+    CHECK(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() < 5.0);
+  }
+  SECTION("binary PLY whose header ends in no whole 'end_header' line: refused at once") {
+    // Fuzzing found OpenMesh's PLY reader spinning until the deadline on this header.
+    std::string ply = "ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\n"
+                      "property float y\nproperty float z\nelement face 1\n"
+                      "property list uchar int vertex_indices\nend_header_header\n";
+    ply += std::string(3 * 12 + 13, '\x01');
+    const auto t0 = std::chrono::steady_clock::now();
+    try {
+      (void)load_scene(dir.write("no_end.ply", ply), true);
+      FAIL("a PLY header without an end_header line was loaded");
+    } catch (const InputError& e) {
+      CHECK_THAT(e.what(), Catch::Contains("no_end.ply") && Catch::Contains("end_header"));
     }
     CHECK(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() < 5.0);
   }
@@ -725,3 +744,5 @@ TEST_CASE("cache_dir follows BVHLAB_CACHE_DIR, XDG_CACHE_HOME, HOME", "[datasets
   restore("XDG_CACHE_HOME", x);
   restore("HOME", h);
 }
+
+}  // namespace test_datasets_cases
