@@ -95,6 +95,15 @@ bvhlab_folder_library(bvhlab_experiments experiments bvhlab_measure)
 bvhlab_folder_library(bvhlab_tools tools bvhlab_measure)
 bvhlab_folder_library(bvhlab_cli cli bvhlab_experiments bvhlab_tools CLI11::CLI11)
 
+# The floors above the algorithms compile as one unity file each: their files are small
+# (cli/ is 800 lines in 18 files) and each would otherwise parse CLI11, nlohmann-json
+# and the library's headers again, which was four fifths of their compile time. The
+# algorithms below stay one file per object: their kernels carry per-file target
+# attributes (traversal/detail/), and their anonymous namespaces are not unique.
+foreach(_t bvhlab_measure bvhlab_experiments bvhlab_tools bvhlab_cli)
+  set_target_properties(${_t} PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 0)
+endforeach()
+
 # Under the sanitizers (the asan preset) the floors above the algorithms compile at -O0:
 # they parse options and write JSON, which costs seconds to compile and microseconds to
 # run, while the algorithms below them (core to traversal), where the tests spend their

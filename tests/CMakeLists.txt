@@ -2,12 +2,23 @@ include(Catch)
 file(GLOB _tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 add_executable(bvhlab_tests test_main.cpp ${_tests})
 target_link_libraries(bvhlab_tests PRIVATE bvhlab_cli Catch2::Catch2)
+# The test files compile in unity batches of four (each file's names are in a namespace
+# of its own), so Catch2 and the library's headers are parsed four times, not sixteen,
+# and the batches still spread over the cores. test_main.cpp, Catch2's runner, stays
+# apart; it compiles at -O0 everywhere: its speed is not what the tests measure.
+set_target_properties(bvhlab_tests PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 4)
+set_source_files_properties(test_main.cpp PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON COMPILE_OPTIONS -O0)
 # Under the sanitizers the test files themselves compile at -O0, as the floors above the
 # algorithms do (CMakeLists.txt): the work they test runs in the libraries, instrumented
 # at -O1, while their own code (Catch2's expansions, loops over results) is slow to
 # compile and quick to run (docs/robustness.md, "The test budget").
+# (Target options, not source properties: CMake leaves a file with its own options out
+# of the unity batches.) The release suite's test files take -O1, a third less compile
+# time than -O2 for code that runs in milliseconds.
 if(BVHLAB_SANITIZED)
-  set_source_files_properties(test_main.cpp ${_tests} PROPERTIES COMPILE_OPTIONS -O0)
+  target_compile_options(bvhlab_tests PRIVATE -O0)
+else()
+  target_compile_options(bvhlab_tests PRIVATE -O1)
 endif()
 target_compile_definitions(bvhlab_tests PRIVATE BVHLAB_CORPUS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/corpus"
                            BVHLAB_BINARY="$<TARGET_FILE:bvhlab>")

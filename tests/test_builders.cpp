@@ -28,6 +28,10 @@
 #include "traversal/traverse.hpp"
 #include "test_trees.hpp"
 
+// Each test file's names live in a namespace of their own, so that the files can be
+// compiled together (tests/CMakeLists.txt: a unity build).
+namespace test_builders_cases {
+
 using namespace bvhlab;
 
 namespace {
@@ -470,3 +474,5 @@ TEST_CASE("embree_low builds trees deeper than Embree's default depth limit", "[
     if (std::string(name) == "embree_low") CHECK(tree_stats(t).max_depth > 32);
   }
 }
+
+}  // namespace test_builders_cases

@@ -19,6 +19,10 @@
 #include "metrics/sah.hpp"
 #include "test_trees.hpp"
 
+// Each test file's names live in a namespace of their own, so that the files can be
+// compiled together (tests/CMakeLists.txt: a unity build).
+namespace test_builders_passes_cases {
+
 using namespace bvhlab;
 
 namespace {
@@ -392,3 +396,5 @@ TEST_CASE("refit without a target scene is a usage error", "[builders][refit]") 
   const Scene smaller = bumpy_sphere(5, 10);
   CHECK_THROWS_AS(build("lbvh+refit", a, 2, &smaller), InputError);
 }
+
+}  // namespace test_builders_passes_cases

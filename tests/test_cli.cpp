@@ -11,6 +11,10 @@
 #include "measure/eval_options.hpp"
 #include "tests/cli_helpers.hpp"
 
+// Each test file's names live in a namespace of their own, so that the files can be
+// compiled together (tests/CMakeLists.txt: a unity build).
+namespace test_cli_cases {
+
 using namespace bvhlab::test;
 namespace fs = std::filesystem;
 
@@ -227,3 +231,5 @@ TEST_CASE("cli: eval's and build's evaluation options are the table's, flag and 
     CHECK(taken == (reader == EvalReader::Eval ? 13u : 2u));  // all but Python's quiet; embree_native and layout
   }
 }
+
+}  // namespace test_cli_cases

@@ -14,6 +14,10 @@
 #include "core/tree_io.hpp"
 #include "test_trees.hpp"
 
+// Each test file's names live in a namespace of their own, so that the files can be
+// compiled together (tests/CMakeLists.txt: a unity build).
+namespace test_core_cases {
+
 using namespace bvhlab;
 using bvhlab::test::box_of;
 using bvhlab::test::four_triangles;
@@ -265,3 +269,5 @@ TEST_CASE("stale temporaries of dead processes on this host are removed, others 
   CHECK(fs::exists(dir / "done.json"));
   fs::remove_all(dir);
 }
+
+}  // namespace test_core_cases

@@ -13,6 +13,10 @@
 #include "measure/results_csv.hpp"
 #include "tests/cli_helpers.hpp"
 
+// Each test file's names live in a namespace of their own, so that the files can be
+// compiled together (tests/CMakeLists.txt: a unity build).
+namespace test_experiments_cases {
+
 using namespace bvhlab::test;
 namespace fs = std::filesystem;
 using Json = nlohmann::json;
@@ -730,3 +734,5 @@ TEST_CASE("results.csv: the flattening rule and RFC 4180 quoting", "[experiments
         "median,,,1,,,false,,8\n");
   CHECK_THROWS_AS(bvhlab::flatten_results(OJson::parse(R"([{"a.b": 1, "a": {"b": 2}}])")), bvhlab::InputError);
 }
+
+}  // namespace test_experiments_cases

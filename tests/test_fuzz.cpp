@@ -32,6 +32,10 @@
 #include "tests/cli_helpers.hpp"
 #include "traversal/traverse.hpp"
 
+// Each test file's names live in a namespace of their own, so that the files can be
+// compiled together (tests/CMakeLists.txt: a unity build).
+namespace test_fuzz_cases {
+
 using namespace bvhlab;
 namespace fs = std::filesystem;
 
@@ -402,3 +406,5 @@ TEST_CASE("fuzz: experiment files with wrong types and out-of-range values load 
   CHECK(refused > 0);
   CHECK(ok > 0);
 }
+
+}  // namespace test_fuzz_cases

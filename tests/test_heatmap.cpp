@@ -13,6 +13,10 @@
 #include "measure/report.hpp"
 #include "tests/cli_helpers.hpp"
 
+// Each test file's names live in a namespace of their own, so that the files can be
+// compiled together (tests/CMakeLists.txt: a unity build).
+namespace test_heatmap_cases {
+
 using namespace bvhlab;
 
 TEST_CASE("heatmap npy: NPY 1.0 header 64-aligned and little-endian uint32 data", "[heatmap]") {
@@ -112,3 +116,5 @@ TEST_CASE("heatmap files of another source are refused and the same source passe
   write_json(d + "/cgal_bunny00.median.bvh2.node_tests.json", Json{{"schema", "other"}});
   refused(src, "is not a bvhlab.heatmap/1 sidecar", "cgal_bunny00.median.bvh2.node_tests.json");
 }
+
+}  // namespace test_heatmap_cases

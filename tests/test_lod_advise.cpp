@@ -19,6 +19,10 @@
 #include "traversal/rays.hpp"
 #include "traversal/traverse.hpp"
 
+// Each test file's names live in a namespace of their own, so that the files can be
+// compiled together (tests/CMakeLists.txt: a unity build).
+namespace test_lod_advise_cases {
+
 using namespace bvhlab;
 using TestJson = nlohmann::json;
 
@@ -359,3 +363,5 @@ TEST_CASE("peak memory per triangle of every builder stays within the 10M-in-4-G
   }
 }
 #endif
+
+}  // namespace test_lod_advise_cases

@@ -14,6 +14,10 @@
 #include "metrics/tree_stats.hpp"
 #include "test_trees.hpp"
 
+// Each test file's names live in a namespace of their own, so that the files can be
+// compiled together (tests/CMakeLists.txt: a unity build).
+namespace test_metrics_cases {
+
 using namespace bvhlab;
 using bvhlab::test::median_tree;
 using bvhlab::test::scene_of;
@@ -281,3 +285,5 @@ TEST_CASE("EPO ignores zero-area and excluded triangles and handles empty trees"
   CHECK(epo_cost(Tree{}, s).cost == 0.0);
   CHECK(epo_cost(Tree{}, Scene{}).cost == 0.0);
 }
+
+}  // namespace test_metrics_cases

@@ -16,6 +16,10 @@
 #include "datasets/scenes.hpp"
 #include "metrics/sah.hpp"
 
+// Each test file's names live in a namespace of their own, so that the files can be
+// compiled together (tests/CMakeLists.txt: a unity build).
+namespace test_ploc_cases {
+
 using namespace bvhlab;
 
 namespace {
@@ -166,3 +170,5 @@ TEST_CASE("ploc parameter errors are InputErrors naming key and range", "[ploc]"
   CHECK_NOTHROW(Pipeline::parse("ploc:radius=1"));
   CHECK_NOTHROW(Pipeline::parse("ploc:radius=256+treelet"));
 }
+
+}  // namespace test_ploc_cases

@@ -13,6 +13,10 @@
 #include "datasets/scenes.hpp"
 #include "metrics/sah.hpp"
 
+// Each test file's names live in a namespace of their own, so that the files can be
+// compiled together (tests/CMakeLists.txt: a unity build).
+namespace test_reinsert_cases {
+
 using namespace bvhlab;
 
 namespace {
@@ -115,3 +119,5 @@ TEST_CASE("reinsert on trees too small to move anything, and with ct = 0", "[rei
   require_valid(after, s, 8);
   CHECK(sah_cost(after, 0.f, 1.f).cost <= sah_cost(before, 0.f, 1.f).cost);
 }
+
+}  // namespace test_reinsert_cases

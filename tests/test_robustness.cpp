@@ -27,6 +27,10 @@
 #include "traversal/traverse_wide.hpp"
 #include "test_trees.hpp"
 
+// Each test file's names live in a namespace of their own, so that the files can be
+// compiled together (tests/CMakeLists.txt: a unity build).
+namespace test_robustness_cases {
+
 using namespace bvhlab;
 using bvhlab::test::run_cmd;
 using bvhlab::test::scratch_dir;
@@ -456,3 +460,5 @@ TEST_CASE("every builder and pass of ours: identical tree bytes for 1, 2, 8 thre
     CHECK(same);
   }
 }
+
+}  // namespace test_robustness_cases

@@ -20,6 +20,10 @@
 #include "core/tree_io.hpp"
 #include "metrics/sah.hpp"
 
+// Each test file's names live in a namespace of their own, so that the files can be
+// compiled together (tests/CMakeLists.txt: a unity build).
+namespace test_sbvh_cases {
+
 using namespace bvhlab;
 
 namespace {
@@ -159,3 +163,5 @@ TEST_CASE("clip_polygon: both sides, vertices on the plane in both, crossings on
   REQUIRE(clip_polygon(t, 0, 1.0, nullptr, &above));
   CHECK(above.n == 3);
 }
+
+}  // namespace test_sbvh_cases

@@ -25,6 +25,10 @@
 #include "measure/report.hpp"
 #include "test_trees.hpp"
 
+// Each test file's names live in a namespace of their own, so that the files can be
+// compiled together (tests/CMakeLists.txt: a unity build).
+namespace test_traversal_cases {
+
 using namespace bvhlab;
 using bvhlab::test::bounds_of;
 using bvhlab::test::grid_scene;
@@ -1001,3 +1005,5 @@ TEST_CASE("rays Embree refuses are counted per set and no rate is reported over 
   CHECK(sum.code == 0);
   CHECK(sum.out.find("Embree native refused every ray") != std::string::npos);
 }
+
+}  // namespace test_traversal_cases

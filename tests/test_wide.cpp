@@ -27,6 +27,10 @@
 #include "cli_helpers.hpp"
 #include "test_trees.hpp"
 
+// Each test file's names live in a namespace of their own, so that the files can be
+// compiled together (tests/CMakeLists.txt: a unity build).
+namespace test_wide_cases {
+
 using namespace bvhlab;
 
 namespace {
@@ -388,3 +392,5 @@ TEST_CASE("embree4 and embree8: Embree's leaves hold at most max_leaf_size trian
   CHECK_THROWS_AS(Layout::parse("embree8:max_leaf_size=33"), InputError);
   CHECK_THROWS_AS(Layout::parse("embree4:collapse=sah"), InputError);
 }
+
+}  // namespace test_wide_cases
