@@ -15,7 +15,12 @@ all: build
 setup:
 	@bash scripts/setup.sh
 
+# The presets use Ninja, which starts each object as soon as its headers exist (make
+# waits for every library below a target first). A build folder made earlier with
+# another generator is configured afresh.
 configure: setup
+	@if [ -f $(BUILD)/CMakeCache.txt ] && ! grep -q '^CMAKE_GENERATOR:INTERNAL=Ninja$$' $(BUILD)/CMakeCache.txt; then \
+	   rm -rf $(BUILD)/CMakeCache.txt $(BUILD)/CMakeFiles; fi
 	@cmake --preset $(PRESET) --log-level=WARNING >/dev/null
 
 # The compiler's progress goes to a log; its errors are shown when a build fails.

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Installs whatever is missing of bvhlab's Debian packages; silent when all are there.
 set -euo pipefail
-packages=(build-essential cmake pkg-config git libcgal-dev libembree-dev libopenmesh-dev libtbb-dev
+packages=(build-essential cmake ninja-build pkg-config git libcgal-dev libembree-dev libopenmesh-dev libtbb-dev
           nlohmann-json3-dev catch2 libcli11-dev libcgal-demo python3-matplotlib python3-jsonschema
           python3-pandas                                # tests: results.csv read back with pandas
           pybind11-dev python3-pybind11 python3-pytest python3-numpy   # the Python module bvhlab and its tests
