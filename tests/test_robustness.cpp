@@ -179,6 +179,38 @@ TEST_CASE("exact sample: evenly strided indices", "[robustness][exact]") {
   CHECK(exact_sample_indices(1000, 0).empty());
 }
 
+TEST_CASE("exact answers searched once give agree_with_exact's verdicts, disagreements and ties", "[robustness][exact]") {
+  const Scene s = grid(4, 1.f, {0, 0, 0});
+  std::vector<Ray> rays;
+  for (int j = 0; j <= 17; ++j)  // quarter steps over and past the 4 x 4 grid: hits, ties on edges, misses
+    for (int i = 0; i <= 17; ++i) rays.push_back(ray({float(i) * 0.25f, float(j) * 0.25f, 2.f}, {0.125f, -0.25f, -1.f}));
+  const Tree t = bvhlab::test::median_tree(s, 2);
+  const Traverser trav(t, s);
+  std::vector<Hit> ours(rays.size());
+  trav.trace(rays, Query::ClosestHit, ours);
+  for (size_t k = 0; k < ours.size(); k += 3) ours[k].tri = ours[k].hit() ? (ours[k].tri + 5) % s.triangle_count() : 0;
+  const std::vector<uint64_t> idx = all_indices(rays.size());
+  for (const Tree* filter : {static_cast<const Tree*>(nullptr), &t}) {
+    const ExactAgreement direct = agree_with_exact(s, filter, rays, idx, ours, Query::ClosestHit);
+    const ExactAgreement given = agree_with_exact(exact_closest_hits(s, filter, rays, idx), idx, ours);
+    CHECK(direct.agreeing < direct.rays);  // the wrong answers made above are found
+    CHECK(direct.ties > 0);
+    CHECK(given.rays == direct.rays);
+    CHECK(given.agreeing == direct.agreeing);
+    CHECK(given.fraction == direct.fraction);
+    CHECK(given.ties == direct.ties);
+    CHECK(given.starts_on_surface == direct.starts_on_surface);
+    CHECK(given.sampled == direct.sampled);
+    REQUIRE(given.disagreements.size() == direct.disagreements.size());
+    for (size_t k = 0; k < given.disagreements.size(); ++k) {
+      CHECK(given.disagreements[k].ray == direct.disagreements[k].ray);
+      CHECK(given.disagreements[k].ours.tri == direct.disagreements[k].ours.tri);
+      CHECK(given.disagreements[k].exact == direct.disagreements[k].exact);
+      CHECK(given.disagreements[k].starts_on_surface == direct.disagreements[k].starts_on_surface);
+    }
+  }
+}
+
 TEST_CASE("watertight-edge corpus: the traversal agrees with the exact closest hit on every ray", "[robustness][exact]") {
   // Rays exactly through the shared vertices, edge midpoints and quad interiors of a
   // grid (quarter steps). Every number is dyadic with few bits, so target = org +
@@ -219,6 +251,9 @@ TEST_CASE("watertight-edge corpus: the traversal agrees with the exact closest h
     rays.resize((rays.size() + 4) / 5);
 #endif
     const std::vector<uint64_t> idx = all_indices(rays.size());
+    // The brute-force exact answers depend on the scene and rays alone: searched once
+    // per frame, each tree's answers checked against them.
+    const std::vector<ExactClosest> exact = exact_closest_hits(s, nullptr, rays, idx);
     for (const std::string& p : pipelines) {
       INFO(p << ", scale " << f.scale << ", offset " << f.offset.x << ", tilt " << f.tilt_x);
       const Tree t = build(p, s, 2);
@@ -228,7 +263,7 @@ TEST_CASE("watertight-edge corpus: the traversal agrees with the exact closest h
       trav.trace(rays, Query::ClosestHit, closest);
       trav.trace(rays, Query::AnyHit, any);
       // Candidates from brute force (independent of the tree) and from the tree.
-      const ExactAgreement bf = agree_with_exact(s, nullptr, rays, idx, closest, Query::ClosestHit);
+      const ExactAgreement bf = agree_with_exact(exact, idx, closest);
       INFO(describe(bf, rays));
       CHECK(bf.agreeing == bf.rays);
       const ExactAgreement tf = agree_with_exact(s, &t, rays, idx, closest, Query::ClosestHit);

@@ -230,35 +230,73 @@ ExactClosest exact_closest_hit(const Scene& scene, const Tree* filter, const Ray
   return s.out;
 }
 
-ExactAgreement agree_with_exact(const Scene& scene, const Tree* filter, std::span<const Ray> rays,
-                                std::span<const uint64_t> indices, std::span<const Hit> ours, Query q) {
-  BVHLAB_CHECK(indices.size() == ours.size());
+namespace {
+
+// One ray's verdict into `a`. `e`: the exact closest hit (for an any-hit answer that
+// the exact test confirmed, not needed and not searched).
+void judge(ExactAgreement& a, uint64_t index, const Hit& h, const ExactClosest& e, bool agree) {
+  if (agree) {
+    ++a.agreeing;
+  } else {
+    a.disagreements.push_back({index, h, e.tri, e.at_tmin});
+    a.starts_on_surface += e.at_tmin;
+  }
+}
+
+bool closest_agrees(ExactAgreement& a, const Hit& h, const ExactClosest& e) {
+  a.ties += e.tied.size() > 1;
+  return h.hit() ? std::binary_search(e.tied.begin(), e.tied.end(), h.tri) : !e.hit();
+}
+
+ExactAgreement started(std::span<const uint64_t> indices, size_t answers) {
+  BVHLAB_CHECK(indices.size() == answers);
   ExactAgreement a;
   a.sampled.assign(indices.begin(), indices.end());
   a.rays = indices.size();
+  return a;
+}
+
+void finished(ExactAgreement& a) { a.fraction = a.rays ? double(a.agreeing) / double(a.rays) : 1.0; }
+
+}  // namespace
+
+std::vector<ExactClosest> exact_closest_hits(const Scene& scene, const Tree* filter, std::span<const Ray> rays,
+                                             std::span<const uint64_t> indices) {
+  std::vector<ExactClosest> v;
+  v.reserve(indices.size());
+  for (uint64_t i : indices) {
+    BVHLAB_CHECK(i < rays.size());
+    v.push_back(exact_closest_hit(scene, filter, rays[i]));
+  }
+  return v;
+}
+
+ExactAgreement agree_with_exact(std::span<const ExactClosest> exact, std::span<const uint64_t> indices,
+                                std::span<const Hit> ours) {
+  ExactAgreement a = started(indices, ours.size());
+  BVHLAB_CHECK(exact.size() == ours.size());
+  for (size_t k = 0; k < indices.size(); ++k) judge(a, indices[k], ours[k], exact[k], closest_agrees(a, ours[k], exact[k]));
+  finished(a);
+  return a;
+}
+
+ExactAgreement agree_with_exact(const Scene& scene, const Tree* filter, std::span<const Ray> rays,
+                                std::span<const uint64_t> indices, std::span<const Hit> ours, Query q) {
+  ExactAgreement a = started(indices, ours.size());
   for (size_t k = 0; k < indices.size(); ++k) {
     BVHLAB_CHECK(indices[k] < rays.size());
     const Ray& ray = rays[indices[k]];
     const Hit& h = ours[k];
-    bool agree = false;
-    ExactClosest e;
     if (q == Query::AnyHit && h.hit()) {
       // Any triangle the exact ray hits is a right answer; no search needed.
-      agree = exact_hits(scene, h.tri, ray);
-      if (!agree) e = exact_closest_hit(scene, filter, ray);
+      const bool agree = exact_hits(scene, h.tri, ray);
+      judge(a, indices[k], h, agree ? ExactClosest{} : exact_closest_hit(scene, filter, ray), agree);
     } else {
-      e = exact_closest_hit(scene, filter, ray);
-      a.ties += e.tied.size() > 1;
-      agree = h.hit() ? std::binary_search(e.tied.begin(), e.tied.end(), h.tri) : !e.hit();
-    }
-    if (agree) {
-      ++a.agreeing;
-    } else {
-      a.disagreements.push_back({indices[k], h, e.tri, e.at_tmin});
-      a.starts_on_surface += e.at_tmin;
+      const ExactClosest e = exact_closest_hit(scene, filter, ray);
+      judge(a, indices[k], h, e, closest_agrees(a, h, e));
     }
   }
-  a.fraction = a.rays ? double(a.agreeing) / double(a.rays) : 1.0;
+  finished(a);
   return a;
 }
 

@@ -100,6 +100,15 @@ struct ExactAgreement {
 ExactAgreement agree_with_exact(const Scene& scene, const Tree* filter, std::span<const Ray> rays,
                                 std::span<const uint64_t> indices, std::span<const Hit> ours, Query q);
 
+// The exact closest hits of rays[indices[k]], candidates filtered by `filter` (nullptr:
+// brute force). They depend on the scene and the rays alone, so checking several trees'
+// answers against them pays for the exact search once (tests/test_robustness.cpp).
+std::vector<ExactClosest> exact_closest_hits(const Scene& scene, const Tree* filter, std::span<const Ray> rays,
+                                             std::span<const uint64_t> indices);
+// agree_with_exact's closest-hit check with the exact answers already known:
+// exact[k] answers the ray that ours[k] answers, rays[indices[k]].
+ExactAgreement agree_with_exact(std::span<const ExactClosest> exact, std::span<const uint64_t> indices,
+                                std::span<const Hit> ours);
 // The whole check for one ray set: samples `sample` rays, traces them through `tree`
 // with the watertight traversal (the timing kernel, closest or any hit as `q`), and
 // compares with the exact answer, candidates filtered by `tree`.
