@@ -8,6 +8,13 @@ target_link_libraries(bvhlab_tests PRIVATE bvhlab_cli Catch2::Catch2)
 # apart; it compiles at -O0 everywhere: its speed is not what the tests measure.
 set_target_properties(bvhlab_tests PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 4)
 set_source_files_properties(test_main.cpp PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON COMPILE_OPTIONS -O0)
+# Under the sanitizers the runner is not instrumented either (22.7 s to compile
+# instrumented, 9.6 s plain): it is Catch2's code, includes none of bvhlab's headers,
+# and so holds no copy of any bvhlab function the linker could pick over the
+# instrumented one.
+if(BVHLAB_SANITIZED)
+  set_source_files_properties(test_main.cpp PROPERTIES COMPILE_OPTIONS "-O0;-fno-sanitize=all")
+endif()
 # Under the sanitizers the test files themselves compile at -O0, as the floors above the
 # algorithms do (CMakeLists.txt): the work they test runs in the libraries, instrumented
 # at -O1, while their own code (Catch2's expansions, loops over results) is slow to
