@@ -49,6 +49,34 @@ void check_subcommand(const cli::Commands& cmds, int argc, char** argv) {
                    "; commands: " + list);
 }
 
+// On a parse error: an option the subcommand does not have, named (CLI11 reports a
+// missing required option first, so `build --buider lbvh` said "--builder is
+// required"). Long options only: a value such as -1 is no option.
+void check_options(const CLI::App& app, int argc, char** argv) {
+  if (argc < 2) return;
+  const CLI::App* sub = nullptr;
+  for (const CLI::App* s : app.get_subcommands({})) {
+    if (s->get_name() == argv[1]) sub = s;
+  }
+  if (!sub) return;
+  for (int i = 2; i < argc; ++i) {
+    const std::string arg = argv[i];
+    if (arg.size() < 3 || arg.compare(0, 2, "--") != 0) continue;
+    const std::string name = arg.substr(0, arg.find('='));
+    if (sub->get_option_no_throw(name) || app.get_option_no_throw(name)) continue;
+    std::string closest;
+    size_t best = 3;  // near misses only
+    for (const CLI::Option* o : sub->get_options()) {
+      for (const std::string& l : o->get_lnames()) {
+        if (distance(name, "--" + l) < best) best = distance(name, "--" + l), closest = "--" + l;
+      }
+    }
+    throw InputError("unknown option '" + name + "' for bvhlab " + sub->get_name() +
+                     (closest.empty() ? "" : " (did you mean '" + closest + "'?)") + "; its options: bvhlab " +
+                     sub->get_name() + " --help");
+  }
+}
+
 }  // namespace
 
 int cli_main(int argc, char** argv) {
@@ -69,6 +97,7 @@ int cli_main(int argc, char** argv) {
     } catch (const CLI::Success& e) {
       return app.exit(e);  // --help, --version
     } catch (const CLI::ParseError& e) {
+      check_options(app, argc, argv);
       // CLI11's own message, as one line with the prefix of every other error.
       std::string msg = e.what();
       std::replace(msg.begin(), msg.end(), '\n', ' ');

@@ -16,9 +16,11 @@
 
 #include <CLI/CLI.hpp>
 
+#include <cmath>
 #include <cstdint>
 #include <functional>
 #include <string>
+#include <type_traits>
 #include <variant>
 #include <vector>
 
@@ -38,12 +40,20 @@ inline constexpr OptionRange<uint32_t> kExactRaysRange{0u, 1u << 24};
 inline constexpr OptionRange<float> kCtRange{0.f, 1e6f};
 inline constexpr OptionRange<float> kCiRange{1e-6f, 1e6f};
 
-// Empty when `input` reads as a T within r; else CLI11's "Value INPUT not in range MIN to MAX".
+// Empty when `input` reads as a T within r; else what is wrong with it: "'two' is not a
+// whole number from 0 to 1024", or CLI11's "Value INPUT not in range MIN to MAX".
 template <class T>
 std::string range_error(const OptionRange<T>& r, std::string input) {
   T v{};
-  if (!CLI::detail::lexical_cast(input, v) || !(v >= r.min && v <= r.max))
-    return "Value " + input + " not in range " + std::to_string(r.min) + " to " + std::to_string(r.max);
+  const std::string range = std::to_string(r.min) + " to " + std::to_string(r.max);
+  const std::string out_of_range = "Value " + input + " not in range " + range;
+  if (!CLI::detail::lexical_cast(input, v)) {
+    double d = 0;  // a number all the same, too large for T (10^30, -1 for unsigned)?
+    if (CLI::detail::lexical_cast(input, d) && std::isfinite(d) && (!std::is_integral_v<T> || d == std::floor(d)))
+      return out_of_range;
+    return "'" + input + "' is not " + (std::is_integral_v<T> ? "a whole number" : "a number") + " from " + range;
+  }
+  if (!(v >= r.min && v <= r.max)) return out_of_range;
   return {};
 }
 
