@@ -141,19 +141,24 @@ void write_file_atomic(const std::string& path, const std::string& data) {
   // directory, and two nodes can run processes with the same pid.
   const std::string tmp = path + ".tmp." + host_name() + "." + std::to_string(::getpid());
   {
+    // The system's reason (errno) goes into each message: "Read-only file system" tells
+    // a user more than "cannot open".
+    errno = 0;
     std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw InputError(path + ": cannot open for writing");
+    if (!out) throw InputError(path + ": cannot open for writing (" + std::strerror(errno ? errno : EIO) + ")");
     out.write(data.data(), static_cast<std::streamsize>(data.size()));
     out.flush();
     if (!out) {
+      const int err = errno ? errno : EIO;
       out.close();
       std::remove(tmp.c_str());
-      throw InputError(path + ": write failed (disk full?)");
+      throw InputError(path + ": write failed (" + std::strerror(err) + ")");
     }
   }
   if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+    const int err = errno;
     std::remove(tmp.c_str());
-    throw InputError(path + ": cannot replace file");
+    throw InputError(path + ": cannot replace the file (" + std::strerror(err) + ")");
   }
 }
 

@@ -3,7 +3,9 @@
 
 #include <unistd.h>
 
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -268,6 +270,18 @@ TEST_CASE("stale temporaries of dead processes on this host are removed, others 
   CHECK(fs::exists(not_ours));
   CHECK(fs::exists(dir / "done.json"));
   fs::remove_all(dir);
+}
+
+TEST_CASE("write_file_atomic names the system's reason when it cannot write", "[core]") {
+  // The library's writers (Python's Tree.write among them) check nothing first, as the
+  // CLI does: the reason must come from here.
+  const std::string p = "/nonexistent-bvhlab-dir/t.bvh";
+  try {
+    write_file_atomic(p, "x");
+    FAIL("wrote into a directory that does not exist");
+  } catch (const InputError& e) {
+    CHECK_THAT(e.what(), Catch::StartsWith(p) && Catch::Contains(std::strerror(ENOENT)));
+  }
 }
 
 }  // namespace test_core_cases
