@@ -2,6 +2,7 @@
 
 #include <sys/resource.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <mutex>
@@ -85,10 +86,26 @@ Json read_json_file(const std::string& path) {
   if (!in) throw InputError(path + ": cannot open");
   std::stringstream ss;
   ss << in.rdbuf();
+  const std::string text = ss.str();
   try {
-    return Json::parse(ss.str());
+    return Json::parse(text);
   } catch (const Json::parse_error& e) {
-    throw InputError(path + ": not valid JSON (" + std::string(e.what()) + ")");
+    // Where, as line and column, and why, without the parser's exception name.
+    // e.byte: 1-based index of the last character read, one past the end at the end.
+    const size_t read = std::min<size_t>(e.byte > 0 ? e.byte - 1 : 0, text.size());
+    const bool at_end = text.find_first_not_of(" \t\r\n", read) == std::string::npos;
+    const size_t last = text.find_last_not_of(" \t\r\n");
+    const size_t at = at_end ? (last == std::string::npos ? 0 : last) : read;
+    const size_t line = 1 + size_t(std::count(text.begin(), text.begin() + std::min(at, text.size()), '\n'));
+    const size_t line_start = at == 0 ? std::string::npos : text.rfind('\n', at - 1);
+    const size_t column = at - (line_start == std::string::npos ? 0 : line_start + 1) + 1;
+    const std::string where = "line " + std::to_string(line) + ", column " + std::to_string(column);
+    if (last == std::string::npos) throw InputError(path + ": is empty, not JSON");
+    if (at_end)
+      throw InputError(path + ": not valid JSON: the file ends at " + where + " before the JSON does (truncated?)");
+    const std::string w = e.what();
+    const size_t k = w.find(": ", w.find("column"));
+    throw InputError(path + ": not valid JSON at " + where + ": " + (k == std::string::npos ? w : w.substr(k + 2)));
   }
 }
 

@@ -79,7 +79,8 @@ TEST_CASE("experiment file errors name the field, exit 2", "[experiments]") {
       {R"({"scenes": ["proc:single"], "pipelines": ["median"], "rays": ["sideways"]})", "unknown ray set 'sideways'"},
       {R"({"scenes": ["proc:single"], "pipelines": ["median"], "runs": 0})", "runs"},
       {R"({"scenes": ["proc:single"]})", "'pipelines' is missing"},
-      {R"({"scenes": ["proc:single"], "pipelines": ["median"],)", "not valid JSON"},
+      {R"({"scenes": ["proc:single"], "pipelines": ["median"],)", "not valid JSON: the file ends at line 1, column 52 before the JSON does (truncated?)"},
+      {R"({"scenes": ["proc:single"], "pipelines": [median]})", "not valid JSON at line 1, column 43: syntax error"},
   };
   int i = 0;
   for (const Case& c : cases) {
