@@ -174,8 +174,17 @@ LayoutTracer make_layout(Json& j, const Scene& scene, const Tree& tree, const Ev
   const Layout l = Layout::parse(spec.layout);
   LayoutTracer out;
   if (l.binary()) {
-    if (!spec.kernel.empty() && spec.kernel != "auto" && spec.kernel != "scalar")
-      throw InputError("kernel '" + spec.kernel + "': layout " + l.name + " has the scalar kernel only");
+    if (!spec.kernel.empty() && spec.kernel != "auto" && spec.kernel != "scalar") {
+      std::string all;
+      bool known = false;
+      for (Kernel k : {Kernel::Scalar, Kernel::Sse4, Kernel::Avx2, Kernel::Avx512}) {
+        all += std::string(all.empty() ? "" : ", ") + to_string(k);
+        known |= spec.kernel == to_string(k);
+      }
+      if (!known) throw InputError("kernel '" + spec.kernel + "': unknown; kernels: " + all);
+      throw InputError("kernel '" + spec.kernel + "': layout " + l.name +
+                       " has the scalar kernel only (the SIMD kernels trace the wide layouts: --layout bvh4 or bvh8)");
+    }
     j["layout"] = layout_json(l, binary_layout_stats(tree, ct, ci), 0.0);
     return out;
   }

@@ -362,6 +362,13 @@ TEST_CASE("eval --layout/--kernel: the kernel named in the result ran, forced ke
   const test::CmdResult bad_kernel = eval("bvh4", "avx2", dir + "/x.json");
   CHECK(bad_kernel.code == 2);
   CHECK(bad_kernel.err.find("avx2") != std::string::npos);
+  // On the binary layout: a kernel that exists elsewhere, and one that exists nowhere.
+  const test::CmdResult simd_on_bvh2 = eval("bvh2", "avx2", dir + "/x.json");
+  CHECK(simd_on_bvh2.code == 2);
+  CHECK(simd_on_bvh2.err.find("layout bvh2 has the scalar kernel only") != std::string::npos);
+  const test::CmdResult no_such = eval("bvh2", "avx1024", dir + "/x.json");
+  CHECK(no_such.code == 2);
+  CHECK(no_such.err.find("kernel 'avx1024': unknown; kernels: scalar, sse4, avx2, avx512") != std::string::npos);
   CHECK_FALSE(std::filesystem::exists(dir + "/x.json"));
 }
 
