@@ -117,6 +117,9 @@ endif()
 add_executable(bvhlab cli/main.cpp)
 target_link_libraries(bvhlab PRIVATE bvhlab_cli)
 install(TARGETS bvhlab RUNTIME DESTINATION bin)
+# The chart scripts (`bvhlab plot`, eval's heatmap images), where the binary and the
+# Python module look for them once installed (measure/plot_script.cpp).
+install(DIRECTORY plot/ DESTINATION share/bvhlab/plot FILES_MATCHING PATTERN "*.py" PATTERN "__pycache__" EXCLUDE)
 
 # An ASan-instrumented extension cannot load into an uninstrumented python: the module
 # and its tests are left out of the sanitized build (the release suite covers them).

@@ -58,7 +58,8 @@ check: build
 test-asan:
 	@$(MAKE) --no-print-directory PRESET=asan check
 
-# The binary into $(PREFIX)/bin (make install PREFIX=~/.local).
+# The binary into $(PREFIX)/bin, the chart scripts into $(PREFIX)/share/bvhlab/plot and the
+# Python package into $(PREFIX)/lib/python3.X/dist-packages (make install PREFIX=~/.local).
 install: build
 	@cmake --install $(BUILD) --prefix $(PREFIX)
 

@@ -1,5 +1,6 @@
 #include "measure/plot_script.hpp"
 
+#include <dlfcn.h>
 #include <spawn.h>
 #include <sys/wait.h>
 
@@ -13,9 +14,33 @@ extern char** environ;
 
 namespace bvhlab {
 
+namespace {
+
+// The chart scripts: $BVHLAB_PLOT_SCRIPT, else the copy `make install` put beside the
+// binary or the Python module that holds this code (PREFIX/share/bvhlab/plot, found
+// from PREFIX/bin/bvhlab or PREFIX/lib/python3.X/dist-packages/bvhlab/_bvhlab*.so),
+// else the source tree this was built from.
+std::string plot_script_path() {
+  if (const char* s = std::getenv("BVHLAB_PLOT_SCRIPT")) return s;
+  Dl_info info{};
+  if (::dladdr(reinterpret_cast<void*>(&plot_script_path), &info) != 0 && info.dli_fname) {
+    std::error_code ec;
+    const std::filesystem::path self = std::filesystem::canonical(info.dli_fname, ec);
+    if (!ec) {
+      const std::filesystem::path dir = self.parent_path();
+      for (const std::filesystem::path& prefix : {dir.parent_path(), dir.parent_path().parent_path().parent_path().parent_path()}) {
+        const std::filesystem::path p = prefix / "share/bvhlab/plot/plot.py";
+        if (std::filesystem::exists(p, ec)) return p.string();
+      }
+    }
+  }
+  return BVHLAB_SOURCE_DIR "/plot/plot.py";
+}
+
+}  // namespace
+
 int run_plot_script(const std::vector<std::string>& script_args) {
-  std::string script = BVHLAB_SOURCE_DIR "/plot/plot.py";
-  if (const char* s = std::getenv("BVHLAB_PLOT_SCRIPT")) script = s;
+  const std::string script = plot_script_path();
   if (!std::filesystem::exists(script)) throw InputError(script + ": plot script not found (set BVHLAB_PLOT_SCRIPT)");
   std::string python = "/usr/bin/python3";
   if (const char* p = std::getenv("BVHLAB_PYTHON")) python = p;

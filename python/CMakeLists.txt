@@ -25,3 +25,11 @@ add_custom_command(OUTPUT ${_pkg}/__init__.py
                    COMMAND ${CMAKE_COMMAND} -E copy_if_different ${CMAKE_CURRENT_SOURCE_DIR}/bvhlab/__init__.py ${_pkg}/__init__.py
                    DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bvhlab/__init__.py)
 add_custom_target(bvhlab_python ALL DEPENDS ${_pkg}/__init__.py _bvhlab)
+
+# make install: the package where Debian's /usr/bin/python3 looks for a prefix's own
+# packages, PREFIX/lib/python3.X/dist-packages (on its sys.path for /usr/local, the
+# default PREFIX; for another prefix, put that folder on PYTHONPATH).
+set(BVHLAB_PYTHON_INSTALL_DIR "lib/python${Python_VERSION_MAJOR}.${Python_VERSION_MINOR}/dist-packages"
+    CACHE STRING "where make install puts the Python package bvhlab, relative to the prefix")
+install(TARGETS _bvhlab LIBRARY DESTINATION ${BVHLAB_PYTHON_INSTALL_DIR}/bvhlab)
+install(FILES bvhlab/__init__.py DESTINATION ${BVHLAB_PYTHON_INSTALL_DIR}/bvhlab)

@@ -80,4 +80,9 @@ if(TARGET _bvhlab)
                        "python: docs/python.md example builds and charts three trees"
                        PROPERTIES ENVIRONMENT "${_pyenv}" TIMEOUT 300)
   add_dependencies(bvhlab_tests bvhlab_python)
+  # make install into a scratch prefix: binary, chart scripts, the importable package.
+  add_test(NAME "make install: the binary, the chart scripts and a package python3 imports"
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install_test.sh ${CMAKE_BINARY_DIR}
+                   ${CMAKE_CURRENT_BINARY_DIR}/scratch_install)
+  set_tests_properties("make install: the binary, the chart scripts and a package python3 imports" PROPERTIES TIMEOUT 300)
 endif()
