@@ -118,7 +118,14 @@ std::pair<std::string, std::string> split_stage(const std::string& stage) {
 Pipeline Pipeline::parse(const std::string& text) {
   Pipeline p;
   p.text_ = text;
+  // One rule for a pipeline's text wherever it comes from (the CLI, experiment files,
+  // Python): no spaces, no ':' without parameters after it (docs/cli.md).
+  if (text.find_first_of(" \t\r\n\v\f") != std::string::npos)
+    throw InputError("pipeline '" + text + "': spaces are not allowed; expected builder[:k=v,...][+pass[:k=v,...]]...");
   const std::vector<std::string> parts = split_pipeline_stages(text);
+  for (const std::string& part : parts)
+    if (!part.empty() && part.back() == ':')
+      throw InputError("pipeline '" + text + "': '" + part + "' has no parameters after its ':'");
   p.config_ = nlohmann::ordered_json::object();
   nlohmann::ordered_json passes = nlohmann::ordered_json::array();
   for (size_t i = 0; i < parts.size(); ++i) {

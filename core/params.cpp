@@ -12,14 +12,21 @@
 namespace bvhlab {
 namespace {
 
-// The whole text as a number: a leading '+' allowed, nothing after it.
-bool parse_number(const std::string& text, double& out) {
+enum class NumberText { Ok, NotANumber, OutOfRange };
+
+// The whole text as a number: a leading '+' allowed, nothing after it. An integer
+// parameter takes digits only: "32", never "32.0" or "3.2e1" (docs/cli.md, one rule for
+// the CLI, pipelines, experiment files and Python).
+NumberText parse_number(const std::string& text, bool integer, double& out) {
   const char* b = text.data();
   const char* e = b + text.size();
   if (b != e && *b == '+') ++b;
-  if (b == e) return false;
+  if (b == e) return NumberText::NotANumber;
+  if (integer && !std::all_of(b, e, [](char c) { return c >= '0' && c <= '9'; })) return NumberText::NotANumber;
   auto [p, ec] = std::from_chars(b, e, out);
-  return ec == std::errc() && p == e;
+  if (p != e) return NumberText::NotANumber;
+  if (ec == std::errc::result_out_of_range) return NumberText::OutOfRange;
+  return ec == std::errc() ? NumberText::Ok : NumberText::NotANumber;
 }
 
 }  // namespace
@@ -77,12 +84,17 @@ double ParamReader::number(const ParamInfo& p, double hi) {
   const std::string* s = take(p.name);
   const std::string& text = s ? *s : p.default_text;
   const bool integer = p.type == ParamType::Integer;
-  const bool ok = parse_number(text, v) && std::isfinite(v) && v >= p.lo && v <= hi && (!integer || v == std::floor(v));
+  const NumberText read = parse_number(text, integer, v);
+  const bool ok = read == NumberText::Ok && std::isfinite(v) && v >= p.lo && v <= hi;
   if (!ok) {
     ParamInfo shown = p;
     shown.hi = hi;
     shown.hi_text.clear();
-    throw InputError(owner_ + ": " + p.name + "=" + text + " is not valid; expected " +
+    // What is wrong with the text, then what is expected.
+    const std::string why = read == NumberText::OutOfRange ? " is beyond what a double holds"
+                            : read == NumberText::NotANumber ? (integer ? " is not an integer" : " is not a number")
+                                                             : " is out of range";
+    throw InputError(owner_ + ": " + p.name + "=" + text + why + "; expected " +
                      (integer ? "an integer in " : "a number in ") + shown.range_text());
   }
   if (integer) resolved_[p.name] = static_cast<uint64_t>(v);

@@ -321,6 +321,26 @@ TEST_CASE("builder parameters are validated with messages naming key and range",
   CHECK(contains(message_of("binned_sah:max_leaf_size=4,min_leaf_size=5"), "min_leaf_size"));
   CHECK_NOTHROW(Pipeline::parse("binned_sah:bins=4"));
   CHECK_NOTHROW(Pipeline::parse("binned_sah:bins=256"));
+  // One rule for the text, wherever it comes from: no spaces, no ':' with nothing after
+  // it, an integer key takes digits only, and each message says what is wrong.
+  const std::pair<const char*, const char*> rules[] = {
+      {"binned_sah ", "spaces are not allowed"},
+      {"binned_sah:bins=8, ct=1", "spaces are not allowed"},
+      {"binned_sah:", "'binned_sah:' has no parameters after its ':'"},
+      {"lbvh+treelet:", "'treelet:' has no parameters after its ':'"},
+      {"binned_sah+", "empty stage"},
+      {"binned_sah:bins=32.0", "bins=32.0 is not an integer; expected an integer in 4..256"},
+      {"binned_sah:bins=3e1", "bins=3e1 is not an integer"},
+      {"binned_sah:bins=3", "bins=3 is out of range; expected an integer in 4..256"},
+      {"sbvh:alpha=1e-400", "alpha=1e-400 is beyond what a double holds; expected a number in 0..1"},
+      {"sbvh:alpha=one", "alpha=one is not a number"},
+  };
+  for (const auto& [bad, what] : rules) {
+    INFO(bad);
+    CHECK_THAT(message_of(bad), Catch::Contains(what));
+  }
+  CHECK(Pipeline::parse("binned_sah:bins=32").resolved_config()["bins"] == 32);
+  CHECK_NOTHROW(Pipeline::parse("sbvh:alpha=1e-5"));
 }
 
 // Build times side by side: `bvhlab_tests "[.bench]"`, BVHLAB_BENCH_SCENE and

@@ -52,6 +52,7 @@ TEST_CASE("cli: usage errors are one line with the prefix, exit 2", "[cli]") {
       // A mistyped option is named, not the required one it kept from being given.
       {{"build", "proc:single", "--buider", "lbvh"}, "unknown option '--buider' for bvhlab build (did you mean '--builder'?)"},
       {{"build", "proc:single", "--builder", "median", "--threads", "two"}, "'two' is not a whole number from 0 to 1024"},
+      {{"build", "proc:single", "--builder", "binned_sah "}, "pipeline 'binned_sah ': spaces are not allowed"},
       {{"eval", "proc:single", "--tree", "x.bvh", "--ct", "-1"}, "--ct"},
       // CLI11's Range lets NaN through (it compares false with both bounds); ours does not.
       {{"eval", "proc:single", "--tree", "x.bvh", "--ct", "nan"}, "--ct: Value nan not in range"},

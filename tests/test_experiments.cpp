@@ -76,6 +76,8 @@ TEST_CASE("experiment file errors name the field, exit 2", "[experiments]") {
       {R"({"scenes": ["proc:single"], "pipelines": [{"pipeline": "lbvh", "sweep": {"treelet.size": [5]}}]})",
        "names stage 'treelet'"},
       {R"({"scenes": ["proc:single"], "pipelines": ["nosuch"]})", "unknown builder 'nosuch'"},
+      {R"({"scenes": ["proc:single"], "pipelines": ["binned_sah:"]})", "'binned_sah:' has no parameters after its ':'"},
+      {R"({"scenes": ["proc:single"], "pipelines": ["binned_sah:bins=32.0"]})", "bins=32.0 is not an integer"},
       {R"({"scenes": ["proc:single"], "pipelines": ["median"], "rays": ["sideways"]})", "unknown ray set 'sideways'"},
       {R"({"scenes": ["proc:single"], "pipelines": ["median"], "runs": 0})", "runs"},
       {R"({"scenes": ["proc:single"]})", "'pipelines' is missing"},
