@@ -3,9 +3,10 @@
 // every pipeline parsed and every scene resolved before anything is measured, so a
 // typo costs nothing and never fails half-way through a sweep.
 #include <algorithm>
+#include <charconv>
 #include <filesystem>
-#include <map>
 #include <iomanip>
+#include <map>
 #include <set>
 #include <sstream>
 
@@ -60,7 +61,16 @@ std::string sweep_value(const Json& v, const std::string& where) {
     os << std::setprecision(9) << v.get<double>();
     return os.str();
   }
-  if (v.is_string()) return v.get<std::string>();
+  if (v.is_string()) {
+    // A number is written as a JSON number, as everywhere else in the file: "8" is
+    // refused, not read as 8. Strings are for the choice keys (collapse=sah).
+    const std::string t = v.get<std::string>();
+    double d = 0;
+    const char* b = t.data() + (!t.empty() && (t[0] == '+' || t[0] == '-') ? 1 : 0);
+    if (!t.empty() && std::from_chars(b, t.data() + t.size(), d).ptr == t.data() + t.size())
+      throw InputError(where + ": " + v.dump() + " is a string; write a number as a JSON number (" + t + ")");
+    return t;
+  }
   throw InputError(where + ": sweep values must be numbers or strings, got " + v.dump());
 }
 

@@ -84,12 +84,13 @@ double JsonFields::number(const char* key, double def, double lo, double hi) con
 
 std::vector<const Json*> JsonFields::list(const char* key, const char* what) const {
   const Json& v = obj_.at(key);
+  // A list axis takes a list, also for one value (docs/experiments.md: one rule for
+  // types, wherever a value is written).
+  if (!v.is_array())
+    throw InputError(where(key) + ": expected a list of " + what + ", got " + v.dump() + " (write [" + v.dump() +
+                     "] for one)");
   std::vector<const Json*> out;
-  if (v.is_array()) {
-    for (const Json& e : v) out.push_back(&e);
-  } else {
-    out.push_back(&v);
-  }
+  for (const Json& e : v) out.push_back(&e);
   if (out.empty()) throw InputError(where(key) + ": expected a non-empty list of " + what);
   return out;
 }
