@@ -1,10 +1,12 @@
 #include "experiments/runner.hpp"
 
 #include <fcntl.h>
+#include <signal.h>
 #include <sys/file.h>
 #include <unistd.h>
 
 #include <cerrno>
+#include <csignal>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -265,6 +267,41 @@ void print_progress(size_t i, size_t n, const RunConfig& c, double elapsed, size
             << std::flush;
 }
 
+// Ctrl-C (or SIGTERM) during `run`: the configuration in progress finishes, then
+// results.json is written for every finished one, as at a normal end, and one line says
+// how to resume. A second signal ends the process at once (the handler is one-shot).
+volatile std::sig_atomic_t g_interrupted = 0;
+
+void on_interrupt(int sig) {
+  g_interrupted = sig;
+  static const char msg[] =
+      "\nbvhlab run: interrupted; finishing the configuration in progress (Ctrl-C again to stop at once)\n";
+  [[maybe_unused]] const ssize_t n = ::write(STDERR_FILENO, msg, sizeof msg - 1);
+}
+
+// Installs on_interrupt for SIGINT and SIGTERM while alive, restoring what was there.
+class InterruptScope {
+ public:
+  InterruptScope() {
+    g_interrupted = 0;
+    struct sigaction sa {};
+    sa.sa_handler = on_interrupt;
+    sigemptyset(&sa.sa_mask);
+    sa.sa_flags = SA_RESETHAND;  // the second signal gets the default action
+    ::sigaction(SIGINT, &sa, &old_int_);
+    ::sigaction(SIGTERM, &sa, &old_term_);
+  }
+  ~InterruptScope() {
+    ::sigaction(SIGINT, &old_int_, nullptr);
+    ::sigaction(SIGTERM, &old_term_, nullptr);
+  }
+  InterruptScope(const InterruptScope&) = delete;
+  InterruptScope& operator=(const InterruptScope&) = delete;
+
+ private:
+  struct sigaction old_int_ {}, old_term_ {};
+};
+
 }  // namespace
 
 int cmd_run(const std::string& experiment_path, const RunnerOptions& o) {
@@ -302,7 +339,8 @@ int cmd_run(const std::string& experiment_path, const RunnerOptions& o) {
   double measured_s = 0;
   Json results = Json::array();
   ConfigMeasurer measurer(o.out_dir);
-  for (size_t i = 0; i < mine.size(); ++i) {
+  const InterruptScope interrupt_scope;
+  for (size_t i = 0; i < mine.size() && !g_interrupted; ++i) {
     const RunConfig& c = *mine[i];
     const std::string file = (fs::path(o.out_dir) / "runs" / (c.id() + ".json")).string();
     if (auto prev = earlier_result(file, c); prev && !heatmaps_missing(o.out_dir, c, *prev)) {
@@ -330,7 +368,7 @@ int cmd_run(const std::string& experiment_path, const RunnerOptions& o) {
   {
     const DirLock lock(o.out_dir);
     std::map<size_t, Json> mine_by_index;
-    for (size_t i = 0; i < mine.size(); ++i) mine_by_index[mine[i]->index] = std::move(results[i]);
+    for (size_t i = 0; i < results.size(); ++i) mine_by_index[mine[i]->index] = std::move(results[i]);
     results = Json::array();
     for (const RunConfig& c : e.runs) {
       if (auto it = mine_by_index.find(c.index); it != mine_by_index.end()) {
@@ -340,6 +378,13 @@ int cmd_run(const std::string& experiment_path, const RunnerOptions& o) {
       }
     }
     write_results(o.out_dir, e.name, std::to_string(o.shard) + "/" + std::to_string(o.shards), e.runs.size(), results);
+  }
+  if (g_interrupted) {
+    std::cerr << "bvhlab run: interrupted after " << own << " of " << mine.size()
+              << " configurations of this run; " << results.size() << " results in "
+              << (fs::path(o.out_dir) / "results.json").string()
+              << "; the same command resumes where it stopped\n";
+    return 128 + int(g_interrupted);
   }
   if (!o.quiet) {
     print_summary(results, std::cout);

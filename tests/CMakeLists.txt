@@ -52,6 +52,11 @@ add_test(NAME "slurm_sweep.sh runs a 2-task array on a local Slurm cluster with 
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm_sweep_test.sh $<TARGET_FILE:bvhlab> ${CMAKE_SOURCE_DIR})
 set_tests_properties("results.csv read with pandas equals results.json"
                      "slurm_sweep.sh runs a 2-task array on a local Slurm cluster with a requeue and merges it" PROPERTIES TIMEOUT 300)
+# Ctrl-C during `bvhlab run`: what finished is written and the same command resumes.
+add_test(NAME "run: Ctrl-C writes results.json for the finished configurations and says how to resume"
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/interrupt_test.sh $<TARGET_FILE:bvhlab> ${CMAKE_CURRENT_BINARY_DIR}/scratch_interrupt)
+set_tests_properties("run: Ctrl-C writes results.json for the finished configurations and says how to resume"
+                     PROPERTIES TIMEOUT 300)
 # Traversal-cost heatmaps (eval --heatmap, plot side by side and --diff), checked with
 # numpy through /usr/bin/python3; fails, not skips, where numpy is missing.
 add_test(NAME "heatmaps of eval and plot read with numpy match the result means"
