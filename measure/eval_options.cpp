@@ -257,6 +257,9 @@ const std::string& eval_option_name(const std::string& key, EvalReader reader) {
 
 EvalRequest eval_defaults(EvalReader reader) {
   EvalRequest r;
+  if (reader == EvalReader::Python) r.spec.debug_hint = "debug_out=PATH";
+  if (reader == EvalReader::Experiment)
+    r.spec.debug_hint = "bvhlab build --tree T, then bvhlab eval --tree T --debug-out FILE";
   if (reader != EvalReader::Eval && reader != EvalReader::Python) return r;
   // Each through set_eval_option, so that a default its own range refuses is caught.
   for (const EvalOption& o : eval_options()) {

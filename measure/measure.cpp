@@ -1,5 +1,7 @@
 #include "measure/measure.hpp"
 
+#include <unistd.h>
+
 #include <algorithm>
 #include <chrono>
 #include <filesystem>
@@ -256,11 +258,21 @@ void add_evaluation(Json& j, const Scene& scene, const Tree& tree, const EvalSpe
       list.push_back({{"ray", d.ray}, {"ours", hit_json(d.ours)}, {"reference", hit_json(d.reference)}});
     debug[s.name] = std::move(list);
   }
-  const std::string listed = spec.debug_out.empty() ? " (list them with --debug-out FILE)" : " (listed in " + spec.debug_out + ")";
+  // Each warning names the configuration (a run prints one per configuration) and how
+  // to list the rays where it is printed; on a terminal it starts its own line, over a
+  // progress line (`run`'s) that the next update redraws.
+  const std::string pipeline = j.at("pipeline").get<std::string>();
+  const std::string where = scene.name + " (" +
+                            (pipeline.rfind("file:", 0) == 0 ? "tree " + pipeline.substr(5) : "pipeline " + pipeline) +
+                            ", layout " + spec.layout + "; " +
+                            (spec.debug_out.empty() ? "list them with " + spec.debug_hint : "listed in " + spec.debug_out) +
+                            ")";
+  auto warn = [&](const std::string& what) {
+    std::cerr << (::isatty(STDERR_FILENO) ? "\r\033[K" : "") << "bvhlab: warning: " << what << where << "\n";
+  };
   if (spec.exact_rays > 0 && !r.rays.empty())
     if (const size_t wrong = add_exact(rays, debug, scene, tree, r, spec.exact_rays); wrong && !spec.quiet)
-      std::cerr << "bvhlab: warning: " << wrong << " sampled ray(s) disagree with the exact (CGAL) closest hit on "
-                << scene.name << listed << "\n";
+      warn(std::to_string(wrong) + " sampled ray(s) disagree with the exact (CGAL) closest hit on ");
   j["rays"] = std::move(rays);
   add_embree_native(j, r);
   if (!spec.heatmap.dir.empty()) {
@@ -270,9 +282,7 @@ void add_evaluation(Json& j, const Scene& scene, const Tree& tree, const EvalSpe
   }
   if (!spec.debug_out.empty()) write_json(spec.debug_out, Json{{"scene", scene.name}, {"disagreements", debug}});
   if (disagreeing_exact) j["valid_hits"] = false;
-  if (disagreeing && !spec.quiet)
-    std::cerr << "bvhlab: warning: " << disagreeing << " ray(s) disagree with the reference on " << scene.name << listed
-              << "\n";
+  if (disagreeing && !spec.quiet) warn(std::to_string(disagreeing) + " ray(s) disagree with the reference on ");
   if (kept) *kept = std::move(r);
 }
 

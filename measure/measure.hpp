@@ -26,6 +26,9 @@ struct EvalSpec {
   bool epo = false;
   bool embree_native = false;     // Embree's own BVH on the same rays, beside ours
   std::string debug_out;          // where to list disagreements with the reference
+  // How the caller's user asks for that list, for the warning when debug_out is empty:
+  // the CLI's option, Python's argument, or what to run after an experiment.
+  std::string debug_hint = "--debug-out FILE";
   uint32_t exact_rays = kDefaultExactSample;  // rays per set checked exactly (traversal/exact.hpp); 0: none
   CameraKind camera = CameraKind::Framed;     // the primary camera (traversal/rays.hpp)
   std::string layout = "bvh2";    // what the rays traverse (layouts/layout.hpp): bvh2, bvh4, bvh8[:k=v,...]

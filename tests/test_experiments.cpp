@@ -742,4 +742,25 @@ TEST_CASE("results.csv: the flattening rule and RFC 4180 quoting", "[experiments
   CHECK_THROWS_AS(bvhlab::flatten_results(OJson::parse(R"([{"a.b": 1, "a": {"b": 2}}])")), bvhlab::InputError);
 }
 
+TEST_CASE("run: a disagreement warning names its configuration, once each, and how to list the rays", "[experiments]") {
+  const std::string d = scratch_dir("exp_warnings");
+  const std::string exp = write_file(d, "w.json", R"({"name": "w", "scenes": ["cgal:bunny00"],
+    "pipelines": ["binned_sah", "median"], "threads": [2], "rays": ["primary"], "primary_width": 64})");
+  const CmdResult r = run_cmd({"run", exp, "--out", d + "/out", "--quiet"});
+  INFO(r.err);
+  REQUIRE(r.code == 0);
+  size_t expected = 0;
+  const Json results = load(d + "/out/results.json");
+  for (const Json& res : results["results"]) {
+    if (res["rays"]["primary"]["disagreements"].get<uint64_t>() == 0) continue;
+    ++expected;
+    const std::string line = "ray(s) disagree with the reference on cgal:bunny00 (pipeline " +
+                             res["pipeline"].get<std::string>() +
+                             ", layout bvh2; list them with bvhlab build --tree T, then bvhlab eval --tree T --debug-out FILE)\n";
+    CHECK(r.err.find(line) != std::string::npos);
+  }
+  CHECK(expected > 0);  // binned_sah's tree at 64 x 64 has one (tests/test_python_module.py)
+  CHECK(size_t(std::count(r.err.begin(), r.err.end(), '\n')) == expected);
+}
+
 }  // namespace test_experiments_cases

@@ -503,7 +503,7 @@ def test_quiet_keeps_the_disagreement_warning_off_stderr(capfd):
     n, err = runs[False]
     assert n > 0 and ev["rays"]["primary"]["reference"] == "embree"
     assert err == f"bvhlab: warning: {n} ray(s) disagree with the reference on cgal:bunny00 " \
-                  "(list them with --debug-out FILE)\n"
+                  "(pipeline binned_sah, layout bvh2; list them with debug_out=PATH)\n"
     assert runs[True] == (n, "")
 
 
