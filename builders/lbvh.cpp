@@ -17,7 +17,7 @@
 // When to choose it: the fastest builder here (a sort and two linear passes), for
 // dynamic scenes rebuilt every frame or when the ray budget is small. Its splits
 // ignore the SAH, so its trees cost more per ray than binned or sweep SAH (typically
-// +20-30% SAH); follow it with `+treelet` (Karras & Aila 2013) to recover most of
+// +20-60% SAH over binned_sah, docs/builders.md); follow it with `+treelet` (Karras & Aila 2013) to recover most of
 // that for a fraction of a SAH build's time.
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_invoke.h>
@@ -226,7 +226,7 @@ namespace {
 BVHLAB_REGISTER(builder_entry<LbvhConfig>(
     "lbvh",
     "Morton-code LBVH (Lauterbach et al. 2009; Karras 2012) with SAH leaf collapse: fastest build, "
-    "+20-30% SAH; add +treelet to recover most of it. bits=30 by default: 63 gained 0.05% SAH on a 1.4M mesh "
+    "+20-60% SAH over binned_sah; add +treelet to recover most of it. bits=30 by default: 63 gained 0.05% SAH on a 1.4M mesh "
     "for 20% more time; use it for scenes spanning huge scale ranges",
     {
         choice_param(&LbvhConfig::bits, "bits", {{"30", detail::MortonBits::k30}, {"63", detail::MortonBits::k63}},

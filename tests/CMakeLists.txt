@@ -52,6 +52,11 @@ add_test(NAME "slurm_sweep.sh runs a 2-task array on a local Slurm cluster with 
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm_sweep_test.sh $<TARGET_FILE:bvhlab> ${CMAKE_SOURCE_DIR})
 set_tests_properties("results.csv read with pandas equals results.json"
                      "slurm_sweep.sh runs a 2-task array on a local Slurm cluster with a requeue and merges it" PROPERTIES TIMEOUT 300)
+# What the docs state about the tool (counts, commands, the rays per hit) against its output.
+add_test(NAME "docs: the numbers and commands they state are the tool's"
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_docs.py $<TARGET_FILE:bvhlab> ${CMAKE_SOURCE_DIR}
+                 ${CMAKE_CURRENT_BINARY_DIR}/scratch_docs)
+set_tests_properties("docs: the numbers and commands they state are the tool's" PROPERTIES TIMEOUT 300)
 # Ctrl-C during `bvhlab run`: what finished is written and the same command resumes.
 add_test(NAME "run: Ctrl-C writes results.json for the finished configurations and says how to resume"
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/interrupt_test.sh $<TARGET_FILE:bvhlab> ${CMAKE_CURRENT_BINARY_DIR}/scratch_interrupt)
