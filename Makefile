@@ -24,7 +24,10 @@ configure: setup
 	@cmake --preset $(PRESET) --log-level=WARNING >/dev/null
 
 # The compiler's progress goes to a log; its errors are shown when a build fails.
+# One line per stage, so a first build (minutes) is not silence.
 build: configure
+	@if [ -f $(BUILD)/bvhlab ]; then echo "== build ($(PRESET)): what changed (log: $(BUILD)/build.log)"; \
+	 else echo "== build ($(PRESET)) from scratch: about 3 minutes on 2 cores (release; asan about 4; log: $(BUILD)/build.log)"; fi
 	@cmake --build $(BUILD) -j $(JOBS) > $(BUILD)/build.log 2>&1 || { cat $(BUILD)/build.log; echo "build failed (log: $(BUILD)/build.log)"; exit 1; }
 
 run: build

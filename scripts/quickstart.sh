@@ -4,7 +4,7 @@ set -euo pipefail
 bin="$1"
 out="${BVHLAB_QUICKSTART_OUT:-results/quickstart}"
 config="experiments/configs/quickstart.json"
-echo "bvhlab quick start: $config -> $out ($(nproc) cores)"
+echo "== bvhlab quick start: $config -> $out ($(nproc) cores; under 3 minutes on 2, a progress line on a terminal)"
 status=0
 "$bin" run "$config" --out "$out" || status=$?
 echo
