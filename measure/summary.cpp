@@ -85,6 +85,9 @@ class Table {
       if (r.value("pipeline", "") == baseline_name() && r.contains("sah") && r["build"].contains("embree_call_ms"))
         base_[key_of(r)] = &r;
     head_ = {"scene", "pipeline", "thr", "build ms [min-max]", "Embree call ms", "t/EmbM", "SAH", "SAH/EmbM", ""};
+    // EPO beside the SAH where any result has it (`"epo": true`, eval --epo).
+    epo_ = std::any_of(results.begin(), results.end(), [](const Json& r) { return r.contains("epo"); });
+    if (epo_) head_.insert(head_.begin() + 8, {"EPO", "EPO/EmbM"});
     std::vector<std::string> layouts;
     for (const Json& r : results)
       if (!r.contains("error") && std::find(layouts.begin(), layouts.end(), layout_of(r)) == layouts.end())
@@ -134,6 +137,12 @@ class Table {
                  fixed(r["sah"]["cost"].get<double>(), 2),
                  b ? fixed(r["sah"]["cost"].get<double>() / (*b)["sah"]["cost"].get<double>(), 3) : "-",
                  r.value("valid", true) ? "" : "INVALID"};
+    if (epo_) {
+      const bool has = r.contains("epo"), base = b && b->contains("epo");
+      row.cells.insert(row.cells.begin() + 8,
+                       {has ? fixed(r["epo"]["cost"].get<double>(), 2) : "-",
+                        has && base ? fixed(r["epo"]["cost"].get<double>() / (*b)["epo"]["cost"].get<double>(), 3) : "-"});
+    }
     if (layouts_) row.cells.insert(row.cells.begin() + 2, layout_of(r));
     if (markdown_) {
       if (!r.value("valid", true)) row.cells[1] += " (INVALID)";
@@ -183,6 +192,7 @@ class Table {
               std::to_string(q->value("threads", 0u)), ms3((*q)["build_time_ms"]), "",
               b ? fixed(ms / cost_ms(*b), 2) + "x" : "-", "-", "-", ""},
              {}};
+      if (epo_) nr.cells.insert(nr.cells.begin() + 8, {"-", "-"});
       if (layouts_) nr.cells.insert(nr.cells.begin() + 2, "");
       nr.cells.resize(head_.size());
       rows_.push_back(std::move(nr));
@@ -235,6 +245,7 @@ class Table {
 
   bool markdown_;
   bool layouts_ = false;
+  bool epo_ = false;  // an EPO column (and its ratio to the baseline)
   std::map<SceneKey, const Json*> base_;
   std::vector<std::string> head_, sets_;
   std::vector<Row> rows_;

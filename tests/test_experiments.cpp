@@ -763,4 +763,30 @@ TEST_CASE("run: a disagreement warning names its configuration, once each, and h
   CHECK(size_t(std::count(r.err.begin(), r.err.end(), '\n')) == expected);
 }
 
+TEST_CASE("summary: an EPO column and its ratio to embree_medium where the results have EPO", "[experiments]") {
+  const std::string d = scratch_dir("exp_epo_summary");
+  for (const bool epo : {true, false}) {
+    const std::string out = d + (epo ? "/epo" : "/plain");
+    const std::string exp = write_file(d, epo ? "e.json" : "p.json",
+                                       std::string(R"({"name": "e", "scenes": ["cgal:bunny00"], "pipelines": ["lbvh", "embree_medium"],
+      "threads": [1], "rays": ["primary"], "primary_width": 16, "embree_native": false, "epo": )") +
+                                           (epo ? "true" : "false") + "}");
+    REQUIRE(run_cmd({"run", exp, "--out", out, "--quiet"}).code == 0);
+    const CmdResult md = run_cmd({"summary", out + "/results.json", "--markdown"});
+    REQUIRE(md.code == 0);
+    INFO(md.out);
+    CHECK((md.out.find("| SAH/EmbM | EPO | EPO/EmbM |") != std::string::npos) == epo);
+    if (!epo) continue;
+    const Json results = load(out + "/results.json");
+    double lbvh = 0, medium = 0;
+    for (const Json& r : results["results"])
+      (r["pipeline"] == "lbvh" ? lbvh : medium) = r["epo"]["cost"].get<double>();
+    char cells[64];
+    std::snprintf(cells, sizeof cells, "| %.2f | %.3f |", lbvh, lbvh / medium);
+    CHECK(md.out.find(cells) != std::string::npos);
+    std::snprintf(cells, sizeof cells, "| %.2f | 1.000 |", medium);  // the baseline's own ratio
+    CHECK(md.out.find(cells) != std::string::npos);
+  }
+}
+
 }  // namespace test_experiments_cases
