@@ -52,6 +52,10 @@ add_test(NAME "slurm_sweep.sh runs a 2-task array on a local Slurm cluster with 
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm_sweep_test.sh $<TARGET_FILE:bvhlab> ${CMAKE_SOURCE_DIR})
 set_tests_properties("results.csv read with pandas equals results.json"
                      "slurm_sweep.sh runs a 2-task array on a local Slurm cluster with a requeue and merges it" PROPERTIES TIMEOUT 300)
+# plot's sweep axis over values that include 0 (symmetric log, no labels on each other).
+add_test(NAME "plot: a sweep that includes 0 gets a symmetric-log axis, every value its own tick"
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_sweep_axis.py ${CMAKE_SOURCE_DIR})
+set_tests_properties("plot: a sweep that includes 0 gets a symmetric-log axis, every value its own tick" PROPERTIES TIMEOUT 300)
 # What the docs state about the tool (counts, commands, the rays per hit) against its output.
 add_test(NAME "docs: the numbers and commands they state are the tool's"
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_docs.py $<TARGET_FILE:bvhlab> ${CMAKE_SOURCE_DIR}

@@ -174,6 +174,12 @@ def sweep_axis(ax, param, values):
     if vals[0] > 0 and vals[-1] / vals[0] > 8:
         ax.set_xscale("log", base=2 if all(float(v).is_integer() for v in vals) else 10)
         ax.set_xlabel(param + " (log scale)")
+    elif vals[0] == 0 and len(vals) > 2 and vals[-1] / vals[1] > 8:
+        # A sweep from 0 (sbvh's alpha over 0, 1e-5, ..., 1): a log axis past the
+        # smallest positive value, linear from 0 to it, so 0 gets a place of its own
+        # instead of squeezing the rest against the left edge of a linear axis.
+        ax.set_xscale("symlog", linthresh=vals[1], linscale=0.5)
+        ax.set_xlabel(param + " (log scale past " + f"{vals[1]:g}" + ", linear from 0)")
     ax.set_xticks(vals, [f"{v:g}" for v in vals])
     ax.xaxis.set_minor_formatter(NullFormatter())
     return float
