@@ -27,7 +27,7 @@ configure: setup
 # One line per stage, so a first build (minutes) is not silence.
 build: configure
 	@if [ -f $(BUILD)/bvhlab ]; then echo "== build ($(PRESET)): what changed (log: $(BUILD)/build.log)"; \
-	 else echo "== build ($(PRESET)) from scratch: about 3 minutes on 2 cores (release; asan about 4; log: $(BUILD)/build.log)"; fi
+	 else echo "== build ($(PRESET)) from scratch: $(if $(filter release,$(PRESET)),about 3 minutes,$(if $(filter asan,$(PRESET)),about 4 minutes,several minutes)) on 2 cores (log: $(BUILD)/build.log)"; fi
 	@cmake --build $(BUILD) -j $(JOBS) > $(BUILD)/build.log 2>&1 || { cat $(BUILD)/build.log; echo "build failed (log: $(BUILD)/build.log)"; exit 1; }
 
 run: build
