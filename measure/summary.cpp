@@ -148,7 +148,7 @@ class Table {
       if (!r.value("valid", true)) row.cells[1] += " (INVALID)";
       row.cells.pop_back();
       for (const auto& set : sets_)
-        row.cells.push_back(r.contains("rays") && r["rays"].contains(set) ? fixed(r["rays"][set]["mrays_per_s"].get<double>(), 2)
+        row.cells.push_back(r.contains("rays") && r["rays"].contains(set) ? rate(r["rays"][set], "mrays_per_s", "time_ms_single")
                                                                          : "");
     }
     if (r.contains("rays")) {
@@ -161,15 +161,27 @@ class Table {
     add_native_rows(r, scene, b);
   }
 
+  // A rate with its spread over the timed runs: "5.01 [4.30-5.10]", the rates of the
+  // slowest and the fastest run (the median's rate scaled by median / max and median /
+  // min time). The rate alone where the result has no per-run times.
+  static std::string rate(const Json& s, const char* rate_key, const char* time_key) {
+    const double v = s.value(rate_key, 0.0);
+    std::string out = fixed(v, 2);
+    if (!s.contains(time_key) || !s[time_key].is_object()) return out;
+    const Json& t = s[time_key];
+    const double med = t.value("median", 0.0), lo = t.value("min", 0.0), hi = t.value("max", 0.0);
+    if (med > 0 && lo > 0 && hi > 0) out += " [" + fixed(v * med / hi, 2) + "-" + fixed(v * med / lo, 2) + "]";
+    return out;
+  }
+
   static std::string ray_line(const Json& r, const std::string& set, const Json& s) {
     std::ostringstream line;
     line << std::left << std::setw(8) << set << " nodes/ray " << fixed(s["node_tests"]["mean"].get<double>(), 1)
          << "  tris/ray " << fixed(s["tri_tests"]["mean"].get<double>(), 1);
     if (s.contains("node_visits")) line << "  visits/ray " << fixed(s["node_visits"]["mean"].get<double>(), 1);
     if (s.contains("kernel")) line << "  kernel " << s["kernel"].get<std::string>();
-    line << "  Mrays/s "
-         << fixed(s["mrays_per_s"].get<double>(), 2) << " (1 thread), "
-         << fixed(s.value("mrays_per_s_all_threads", 0.0), 2) << " (all)";
+    line << "  Mrays/s " << rate(s, "mrays_per_s", "time_ms_single") << " (1 thread), "
+         << rate(s, "mrays_per_s_all_threads", "time_ms_all_threads") << " (all)";
     if (r.contains("embree_native") && r["embree_native"].contains("rays") && r["embree_native"]["rays"].contains(set)) {
       // null: Embree refused every ray of the set (coordinates beyond its range)
       const Json& e = r["embree_native"]["rays"][set]["mrays_per_s"];

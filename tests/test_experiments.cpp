@@ -776,6 +776,16 @@ TEST_CASE("summary: an EPO column and its ratio to embree_medium where the resul
     REQUIRE(md.code == 0);
     INFO(md.out);
     CHECK((md.out.find("| SAH/EmbM | EPO | EPO/EmbM |") != std::string::npos) == epo);
+    // Each rate with the spread of its timed runs: the slowest run's rate, the fastest's.
+    const Json all = load(out + "/results.json");
+    for (const Json& r : all["results"]) {
+      const Json& p = r["rays"]["primary"];
+      const double v = p["mrays_per_s"].get<double>(), med = p["time_ms_single"]["median"].get<double>();
+      char cell[96];
+      std::snprintf(cell, sizeof cell, "| %.2f [%.2f-%.2f] |", v, v * med / p["time_ms_single"]["max"].get<double>(),
+                    v * med / p["time_ms_single"]["min"].get<double>());
+      CHECK(md.out.find(cell) != std::string::npos);
+    }
     if (!epo) continue;
     const Json results = load(out + "/results.json");
     double lbvh = 0, medium = 0;
