@@ -267,9 +267,11 @@ void print_progress(size_t i, size_t n, const RunConfig& c, double elapsed, size
             << std::flush;
 }
 
-// Ctrl-C (or SIGTERM) during `run`: the configuration in progress finishes, then
+// Ctrl-C (SIGINT) during `run`: the configuration in progress finishes, then
 // results.json is written for every finished one, as at a normal end, and one line says
-// how to resume. A second signal ends the process at once (the handler is one-shot).
+// how to resume. A second Ctrl-C ends the process at once (the handler is one-shot).
+// SIGTERM keeps its default: a batch system (Slurm's requeue, a time limit) that sends
+// it expects the process gone at once, and the run files already hold what finished.
 volatile std::sig_atomic_t g_interrupted = 0;
 
 void on_interrupt(int sig) {
@@ -279,7 +281,7 @@ void on_interrupt(int sig) {
   [[maybe_unused]] const ssize_t n = ::write(STDERR_FILENO, msg, sizeof msg - 1);
 }
 
-// Installs on_interrupt for SIGINT and SIGTERM while alive, restoring what was there.
+// Installs on_interrupt for SIGINT while alive, restoring what was there.
 class InterruptScope {
  public:
   InterruptScope() {
@@ -289,17 +291,13 @@ class InterruptScope {
     sigemptyset(&sa.sa_mask);
     sa.sa_flags = SA_RESETHAND;  // the second signal gets the default action
     ::sigaction(SIGINT, &sa, &old_int_);
-    ::sigaction(SIGTERM, &sa, &old_term_);
   }
-  ~InterruptScope() {
-    ::sigaction(SIGINT, &old_int_, nullptr);
-    ::sigaction(SIGTERM, &old_term_, nullptr);
-  }
+  ~InterruptScope() { ::sigaction(SIGINT, &old_int_, nullptr); }
   InterruptScope(const InterruptScope&) = delete;
   InterruptScope& operator=(const InterruptScope&) = delete;
 
  private:
-  struct sigaction old_int_ {}, old_term_ {};
+  struct sigaction old_int_ {};
 };
 
 }  // namespace
