@@ -66,6 +66,50 @@ struct alignas(32) TrianglePack4 {
 };
 static_assert(sizeof(TrianglePack4) == 160);
 
+// A quantized wide node (layouts/quantize.hpp; Ylitie, Karras, Laine 2017, section 3.2):
+// the children's boxes as 8-bit offsets on a grid over the node's own box, with a
+// power-of-two cell per axis, so that a node is a third of a WideNode<8> (80 bytes
+// against 256) and a half of a WideNode<4> (64 against 128). A child plane decodes as
+// origin[a] + float(q) * 2^exp[a]: the product is exact (q <= 255, a normal power of
+// two), the sum rounds once, and the encoder rounds every plane outward in that same
+// float arithmetic, so a decoded box holds its exact one and no ray misses a child that
+// holds its hit (the slab test is monotone in its planes).
+//
+// Children are addressed from two bases, as in the paper: a node's inner children are
+// consecutive nodes from child_base, its leaves consecutive packs of four triangle slots
+// from leaf_base. meta[s] says what slot s holds:
+//   inner (bit s of `inner` set):  meta = the child's offset from child_base (0..W-1);
+//   leaf:                          meta = (packs - 1) << 5 | the leaf's first pack,
+//                                  counted from leaf_base / 4 (packs 1..7, first 0..31);
+//   empty:                         meta = 0xff (and its quantized box 0..0, never tested).
+// A leaf is at most 7 packs (28 triangles) and starts within the node's first 32 packs;
+// the encoder turns a bigger or later leaf into a node of its own (quantize.cpp).
+template <int W>
+struct alignas(W == 4 ? 64 : 16) QuantNode {
+  float origin[3];      // the node's box's low corner
+  int8_t exp[3];        // the grid cell of axis a is 2^exp[a]
+  uint8_t inner;        // bit s: slot s is an inner node
+  uint32_t child_base;  // the first inner child's node index
+  uint32_t leaf_base;   // the first triangle slot of the node's leaves (a multiple of 4)
+  uint8_t meta[W];
+  uint8_t qlo[3][W];    // qlo[axis][slot]: low plane, in cells from origin
+  uint8_t qhi[3][W];
+
+  static constexpr uint8_t kEmptyMeta = 0xff;
+  bool empty(int s) const { return meta[s] == kEmptyMeta; }
+  bool is_leaf(int s) const { return !empty(s) && !((inner >> s) & 1u); }
+  uint32_t child(int s) const { return child_base + meta[s]; }                 // inner slot
+  uint32_t leaf_first(int s) const { return leaf_base + 4u * (meta[s] & 31u); }  // leaf slot
+  uint32_t leaf_packs(int s) const { return (uint32_t(meta[s]) >> 5) + 1u; }
+  float cell(int a) const { return __builtin_ldexpf(1.f, exp[a]); }
+  float decode(int a, uint8_t q) const { return origin[a] + float(q) * cell(a); }
+  Aabb box(int s) const {
+    return {{decode(0, qlo[0][s]), decode(1, qlo[1][s]), decode(2, qlo[2][s])},
+            {decode(0, qhi[0][s]), decode(1, qhi[1][s]), decode(2, qhi[2][s])}};
+  }
+};
+static_assert(sizeof(QuantNode<4>) == 64 && sizeof(QuantNode<8>) == 80);
+
 template <int W>
 struct WideTree {
   static constexpr int kWidth = W;
@@ -78,14 +122,37 @@ struct WideTree {
   std::vector<WideNode<W>, NoFillAllocator<WideNode<W>>> nodes;
   std::vector<uint32_t> refs;      // scene triangle index of each triangle slot, leaf by leaf
   Aabb bounds;                     // the root's box (the binary root's)
+  // A quantized layout (layouts/quantize.hpp): qnodes[i] is nodes[i] with its boxes on
+  // the node's grid, what the kernels traverse; `nodes` keeps the exact boxes, for the
+  // statistics and for counting the box tests that only the grid let through. Empty
+  // for an uncompressed layout.
+  bool quantize = false;
+  std::vector<QuantNode<W>> qnodes;
+  // Leaves hold triangle indices only (refs), and the kernels read the triangles from
+  // the scene (as Embree's triangle4i reads its vertices); else packs of four copied in
+  // leaf order. Quantized layouts only (leaf=index).
+  bool index_leaves = false;
+
+  bool quantized() const { return quantize; }
 };
 
+// What traversal reads, in two parts: the nodes (quantized or not) and the leaves
+// (triangle indices, and the triangles copied in leaf order unless index_leaves).
+template <int W>
+size_t wide_inner_bytes(const WideTree<W>& t) {
+  return t.quantized() ? t.qnodes.size() * sizeof(QuantNode<W>) : t.nodes.size() * sizeof(WideNode<W>);
+}
+template <int W>
+size_t wide_leaf_bytes(const WideTree<W>& t) {
+  const size_t per_slot = t.index_leaves ? 0 : t.pack == 4 ? sizeof(TrianglePack4) / 4 : sizeof(Triangle);
+  return t.refs.size() * (sizeof(uint32_t) + per_slot);
+}
+
 // Bytes a wide tree occupies for traversal: nodes, triangle indices and the triangles
-// copied in leaf order (as packs of four where the pack is 4).
+// copied in leaf order (as packs of four where the pack is 4; none with index leaves).
 template <int W>
 size_t wide_memory_bytes(const WideTree<W>& t) {
-  const size_t per_slot = t.pack == 4 ? sizeof(TrianglePack4) / 4 : sizeof(Triangle);
-  return t.nodes.size() * sizeof(WideNode<W>) + t.refs.size() * (sizeof(uint32_t) + per_slot);
+  return wide_inner_bytes(t) + wide_leaf_bytes(t);
 }
 
 }  // namespace bvhlab

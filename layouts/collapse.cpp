@@ -20,21 +20,25 @@
 
 namespace bvhlab {
 
-namespace {
-
-std::vector<Param<CollapseConfig>> collapse_params() {
-  return {choice_param(&CollapseConfig::collapse, "collapse",
+std::vector<Param<CollapseConfig>> collapse_params(bool with_pack) {
+  std::vector<Param<CollapseConfig>> ps{choice_param(&CollapseConfig::collapse, "collapse",
                        std::vector<std::pair<std::string, Collapse>>{{"sah", Collapse::Sah}, {"greedy", Collapse::Greedy}},
                        "sah: SAH-optimal by dynamic programming (Ylitie et al. 2017); greedy: open the largest child "
                        "(Wald et al. 2008)"),
           integer_param(&CollapseConfig::max_leaf_size, "max_leaf_size", uint32_t(1), uint32_t(255),
                         "sah: the largest leaf that merging a subtree may make (binary leaves stay whole)"),
-          choice_param(&CollapseConfig::pack, "pack", std::vector<std::pair<std::string, uint32_t>>{{"4", 4u}, {"1", 1u}},
-                       "leaves start at multiples of this, for the SIMD kernels' four-triangle tests (1: no padding, "
-                       "triangle by triangle)"),
           number_param(&CollapseConfig::ct, "ct", 0.f, 1e6f, "sah: cost of a wide-node visit"),
           number_param(&CollapseConfig::ci, "ci", 0.f, 1e6f, "sah: cost of one triangle test")};
+  if (with_pack)
+    ps.insert(ps.begin() + 2,
+              choice_param(&CollapseConfig::pack, "pack",
+                           std::vector<std::pair<std::string, uint32_t>>{{"4", 4u}, {"1", 1u}},
+                           "leaves start at multiples of this, for the SIMD kernels' four-triangle tests (1: no "
+                           "padding, triangle by triangle)"));
+  return ps;
 }
+
+namespace {
 
 // References below each binary node (duplicates of spatial splits counted).
 detail::HugeBuffer<uint32_t> subtree_refs(const Tree& tree) {
@@ -270,7 +274,7 @@ namespace {
 template <int W>
 LayoutEntry collapse_entry(const char* name, const char* summary) {
   return layout_entry<CollapseConfig>(
-      name, uint32_t(W), summary, collapse_params(),
+      name, uint32_t(W), summary, collapse_params(true),
       [](const Tree& tree, const Scene&, const CollapseConfig& cfg, Executor& exec) -> AnyWideTree {
         return collapse_wide<W>(tree, cfg, exec);
       },

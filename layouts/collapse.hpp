@@ -15,7 +15,10 @@
 
 #include <cstdint>
 
+#include <vector>
+
 #include "core/executor.hpp"
+#include "core/params.hpp"
 #include "core/tree.hpp"
 #include "core/wide_tree.hpp"
 
@@ -42,5 +45,9 @@ template <int W>
 WideTree<W> collapse_wide(const Tree& tree, const CollapseConfig& cfg, Executor& exec);
 template <int W>
 WideTree<W> collapse_wide(const Tree& tree, const CollapseConfig& cfg);
+
+// The keys of CollapseConfig (collapse, max_leaf_size, pack, ct, ci), for the layouts
+// that collapse; without `pack` where a layout fixes it.
+std::vector<Param<CollapseConfig>> collapse_params(bool with_pack);
 
 }  // namespace bvhlab

@@ -55,6 +55,10 @@ struct LayoutProperties {
   // Key texts ("max_leaf_size=2") the wide-tree tests check besides the variants they
   // derive from the parameters (tests/test_trees.hpp, every_layout_variant).
   std::vector<std::string> test_variants;
+  // Choice keys whose values only pick how another registered layout makes its tree
+  // (bvh8q's collapse is bvh8's): the tests derive their variants there, not here, so
+  // that the test matrix grows by a constant per layout.
+  std::vector<std::string> shared_keys;
 };
 
 struct LayoutEntry {

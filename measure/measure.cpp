@@ -165,6 +165,7 @@ Json ray_set_json(const RaySetEval& s, const EvalResult& r) {
             {"mrays_per_s_range", rate_range(s.count, s.time_single)},
             {"mrays_per_s_all_threads_range", rate_range(s.count, s.time_all_threads)},
             {"trace_runs", r.trace_runs}};
+  if (s.grid_only_entries) j["grid_only_entries"] = count_json(*s.grid_only_entries);
   add_timing_noise(j, s.time_single, s.time_all_threads, r.threads);
   if (s.given) return j;  // a ray file's set: no camera, no primary hits
   const RaySetInfo& info = ray_set_info(s.name);
@@ -228,8 +229,14 @@ Json layout_json(const Layout& l, const LayoutStats& st, double collapse_ms) {
             {"leaves", st.leaves},
             {"fill_rate", st.fill_rate},
             {"memory_bytes", st.memory_bytes},
+            {"inner_bytes", st.inner_bytes},
+            {"leaf_bytes", st.leaf_bytes},
             {"sah", sah_json(st.sah)},
             {"collapse_ms", collapse_ms}};
+  if (st.quantized)
+    j["grid"] = {{"sah_exact", sah_json(st.sah_exact)},
+                 {"area_ratio", st.grid_area_ratio},
+                 {"mean_area_increase", st.grid_mean_area_increase}};
   return j;
 }
 

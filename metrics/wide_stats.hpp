@@ -23,7 +23,16 @@ struct LayoutStats {
   size_t leaves = 0;
   double fill_rate = 0.0;  // used child slots / (nodes x width); 1 for a binary tree
   size_t memory_bytes = 0;
-  SahResult sah;
+  size_t inner_bytes = 0;  // of memory_bytes: the nodes (every node of a binary tree)
+  size_t leaf_bytes = 0;   // of memory_bytes: triangle indices and triangles in leaf order
+  SahResult sah;           // on the boxes traversal tests (a quantized tree's grid boxes)
+  // Quantized layouts: the SAH on the exact boxes, and the area the grid adds:
+  // sum of grid child-box areas / sum of exact ones, and the mean of grid / exact - 1
+  // over child boxes of positive area.
+  bool quantized = false;
+  SahResult sah_exact;
+  double grid_area_ratio = 1.0;
+  double grid_mean_area_increase = 0.0;
 };
 
 template <int W>

@@ -352,7 +352,7 @@ py::list eval_options_list() {
 }
 
 // evaluate()'s two halves for bvhlab/__init__.py: the result dict, and per ray set its
-// node_tests / tri_tests / node_visits / leaf_visits as strided views over one kept counter array.
+// node_tests / tri_tests / node_visits / leaf_visits (and grid_only_entries on quantized layouts) as strided views over one kept counter array.
 // `options`: every keyword argument but scene and tree, by name (eval_options_list).
 // evaluate(rays=ARRAY): an N x 8 array of rays (origin xyz, tmin, direction xyz, tmax),
 // any float dtype, as the set "file" of a ray file (traversal/ray_file.hpp).
@@ -415,6 +415,9 @@ py::tuple evaluate_tree(ScenePtr scene, const PyTree& tree, const py::dict& opti
     set["tri_tests"] = view(py::dtype::of<uint32_t>(), {n}, {stride}, p + offsetof(RayCounters, tri_tests), base);
     set["node_visits"] = view(py::dtype::of<uint32_t>(), {n}, {stride}, p + offsetof(RayCounters, node_visits), base);
     set["leaf_visits"] = view(py::dtype::of<uint32_t>(), {n}, {stride}, p + offsetof(RayCounters, leaf_visits), base);
+    if (s.grid_only_entries)
+      set["grid_only_entries"] =
+          view(py::dtype::of<uint32_t>(), {n}, {stride}, p + offsetof(RayCounters, grid_only_entries), base);
     counts[py::str(s.name)] = set;
     // The answers as the bytes of --hits-out's records, which Python views as a
     // structured array (bvhlab/__init__.py: HIT_DTYPE).

@@ -151,7 +151,8 @@ TEST_CASE("cli: running out of memory names the stage, pipeline and scene, exit 
 TEST_CASE("cli: builders lists the layouts with their parameters, as text and JSON, and the ray sets", "[cli][layouts]") {
   const CmdResult t = run_cmd({"builders"});
   REQUIRE(t.code == 0);
-  for (const char* name : {"layout  bvh2\n", "layout  bvh4\n", "layout  bvh8\n", "layout  embree4\n", "layout  embree8\n"})
+  for (const char* name : {"layout  bvh2\n", "layout  bvh4\n", "layout  bvh8\n", "layout  bvh4q\n", "layout  bvh8q\n",
+                           "layout  embree4\n", "layout  embree8\n"})
     CHECK(t.out.find(name) != std::string::npos);
   CHECK(t.out.find("range sah|greedy") != std::string::npos);
   const CmdResult j = run_cmd({"builders", "--json"});
@@ -159,43 +160,52 @@ TEST_CASE("cli: builders lists the layouts with their parameters, as text and JS
   const nlohmann::json all = nlohmann::json::parse(j.out);
   for (const auto& s : all["stages"]) CHECK(s["kind"] != "layout");  // stages stay pipeline stages
   const auto& layouts = all["layouts"];
-  REQUIRE(layouts.size() == 5);
-  // Embree's own wide trees: its quality, leaf limit (32) and SAH constants.
-  for (size_t k = 3; k < 5; ++k) {
-    const auto& l = layouts[k];
-    INFO(l.dump());
-    CHECK(l["name"] == "embree" + std::to_string(k == 3 ? 4 : 8));
-    CHECK(l["kind"] == "layout");
-    CHECK(l["width"] == (k == 3 ? 4 : 8));
+  std::map<std::string, nlohmann::json> by_name;
+  for (const auto& l : layouts) by_name[l["name"].get<std::string>()] = l;
+  REQUIRE(layouts.size() == 7);
+  REQUIRE(by_name.size() == 7);
+  auto params_of = [](const nlohmann::json& l) {
     std::map<std::string, nlohmann::json> p;
     for (const auto& q : l["params"]) p[q["name"].get<std::string>()] = q;
+    return p;
+  };
+  // Embree's own wide trees: its quality, leaf limit (32) and SAH constants.
+  for (unsigned w : {4u, 8u}) {
+    const auto& l = by_name.at("embree" + std::to_string(w));
+    INFO(l.dump());
+    CHECK(l["kind"] == "layout");
+    CHECK(l["width"] == w);
+    auto p = params_of(l);
     REQUIRE(p.size() == 4);
     CHECK(p["quality"]["default"] == "medium");
     CHECK(p["quality"]["range"] == "medium|low|high");
     CHECK(p["max_leaf_size"]["range"] == "1..32");
   }
-  const unsigned widths[] = {2, 4, 8};
-  for (size_t k = 0; k < 3; ++k) {
-    const auto& l = layouts[k];
+  CHECK(by_name.at("bvh2")["width"] == 2);
+  CHECK(by_name.at("bvh2")["params"].empty());  // the binary tree as built: nothing to choose
+  // The collapses and their quantized twins: the collapse's keys; leaves of packs of
+  // four, or of indices, for the quantized ones.
+  for (const char* name : {"bvh4", "bvh8", "bvh4q", "bvh8q"}) {
+    const auto& l = by_name.at(name);
     INFO(l.dump());
-    CHECK(l["name"] == "bvh" + std::to_string(widths[k]));
+    const bool quantized = std::string(name).back() == 'q';
     CHECK(l["kind"] == "layout");
-    CHECK(l["width"] == widths[k]);
+    CHECK(l["width"] == (name[3] == '4' ? 4 : 8));
     CHECK_FALSE(l["summary"].get<std::string>().empty());
-    if (k == 0) {
-      CHECK(l["params"].empty());  // the binary tree as built: nothing to choose
-      continue;
-    }
-    std::map<std::string, nlohmann::json> p;
-    for (const auto& q : l["params"]) p[q["name"].get<std::string>()] = q;
+    auto p = params_of(l);
     REQUIRE(p.size() == 5);
     CHECK(p["collapse"]["type"] == "choice");
     CHECK(p["collapse"]["default"] == "sah");
     CHECK(p["collapse"]["range"] == "sah|greedy");
     CHECK(p["max_leaf_size"]["type"] == "integer");
     CHECK(p["max_leaf_size"]["range"] == "1..255");
-    CHECK(p["pack"]["default"] == "4");
-    CHECK(p["pack"]["range"] == "4|1");
+    if (quantized) {
+      CHECK(p["leaf"]["default"] == "pack");
+      CHECK(p["leaf"]["range"] == "pack|index");
+    } else {
+      CHECK(p["pack"]["default"] == "4");
+      CHECK(p["pack"]["range"] == "4|1");
+    }
     CHECK(p["ct"]["type"] == "number");
     CHECK(p["ci"]["type"] == "number");
   }

@@ -185,7 +185,8 @@ inline std::vector<std::string> every_layout_variant() {
     if (e.width == 2) continue;  // bvh2 is the binary tree the wide ones are checked against
     out.push_back(e.name);
     for (const ParamInfo& p : e.params)
-      if (p.type == ParamType::Choice)
+      if (p.type == ParamType::Choice &&
+          std::find(e.props.shared_keys.begin(), e.props.shared_keys.end(), p.name) == e.props.shared_keys.end())
         for (const std::string& c : p.choices)
           if (c != p.default_text) out.push_back(e.name + ":" + p.name + "=" + c);
     for (const std::string& keys : e.props.test_variants) out.push_back(e.name + ":" + keys);

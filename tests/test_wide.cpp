@@ -37,10 +37,39 @@ namespace {
 
 template <int W>
 std::string bytes_of(const WideTree<W>& t) {
-  std::string b(t.nodes.size() * sizeof(WideNode<W>) + t.refs.size() * 4, '\0');
-  std::memcpy(b.data(), t.nodes.data(), t.nodes.size() * sizeof(WideNode<W>));
-  std::memcpy(b.data() + t.nodes.size() * sizeof(WideNode<W>), t.refs.data(), t.refs.size() * 4);
+  const size_t nb = t.nodes.size() * sizeof(WideNode<W>), qb = t.qnodes.size() * sizeof(QuantNode<W>);
+  std::string b(nb + qb + t.refs.size() * 4, '\0');
+  std::memcpy(b.data(), t.nodes.data(), nb);
+  if (qb) std::memcpy(b.data() + nb, t.qnodes.data(), qb);
+  std::memcpy(b.data() + nb + qb, t.refs.data(), t.refs.size() * 4);
   return b;
+}
+
+// A quantized tree's grid nodes against its exact ones: the same slots, children and
+// leaves (a leaf at most 7 packs, within the node's first 32), and every grid box
+// holding its exact box.
+template <int W>
+void check_quantized(const WideTree<W>& w) {
+  REQUIRE(w.qnodes.size() == w.nodes.size());
+  CHECK(w.pack == 4);
+  size_t bad = 0;
+  for (size_t i = 0; i < w.nodes.size(); ++i) {
+    const WideNode<W>& n = w.nodes[i];
+    const QuantNode<W>& q = w.qnodes[i];
+    for (int s = 0; s < W; ++s) {
+      bad += n.empty(s) != q.empty(s);
+      if (n.empty(s)) continue;
+      bad += n.is_leaf(s) != q.is_leaf(s);
+      if (n.is_leaf(s)) {
+        bad += q.leaf_first(s) != n.child[s];
+        bad += q.leaf_packs(s) != (n.count[s] + 3) / 4;
+      } else {
+        bad += q.child(s) != n.child[s];
+      }
+      bad += !q.box(s).contains(n.box(s));
+    }
+  }
+  CHECK(bad == 0);
 }
 
 // The structure: every child index above its parent's and reached once, leaf ranges
@@ -86,6 +115,7 @@ void check_wide(const WideTree<W>& w, const Tree& t, const Scene& s, bool from_s
     CHECK(used >= 1);
   }
   CHECK(std::all_of(reached.begin(), reached.end(), [](int r) { return r == 1; }));
+  if (w.quantized()) check_quantized(w);
   // Every slot in one leaf, or padding (kEmptySlot) that no leaf covers.
   for (size_t r = 0; r < w.refs.size(); ++r) CHECK(slot_used[r] == (w.refs[r] == kEmptySlot ? 0 : 1));
   CHECK(w.refs.size() % w.pack == 0);
@@ -330,6 +360,91 @@ TEST_CASE("collapse: deterministic bytes, SAH collapse never above greedy's wide
   REQUIRE(w.nodes.size() == 1);
   CHECK(w.nodes[0].count[0] == 1);
   CHECK(w.nodes[0].empty(1));
+}
+
+TEST_CASE("quantized layouts: 64- and 80-byte nodes, no area added where the boxes lie on the grid, leaves past 28 "
+          "triangles split into nodes, grid-only entries counted, the binary kernel's hits",
+          "[wide]") {
+  Executor exec(1);
+  static_assert(sizeof(QuantNode<8>) * 16 == sizeof(WideNode<8>) * 5);  // 80 against 256 bytes
+  static_assert(sizeof(QuantNode<4>) * 2 == sizeof(WideNode<4>));
+  auto counted = [&](const auto& w, const Scene& s, const RaySet& set) {
+    constexpr int W = std::decay_t<decltype(w)>::kWidth;
+    const WideTraverser<W> trav(w, s, Kernel::Scalar);
+    std::vector<Hit> hits(set.rays.size());
+    std::vector<RayCounters> c(set.rays.size());
+    trav.trace_counted(set.rays, set.query, hits, c, exec);
+    uint64_t grid_only = 0;
+    for (const RayCounters& r : c) grid_only += r.grid_only_entries;
+    return grid_only;
+  };
+  {
+    // Integer coordinates in [0, 16]: every box lies on its node's grid (a cell of at
+    // most 1, a power of two, from an integer origin), so the grid adds nothing.
+    const Scene s = test::grid_scene(16, 1.f, {0, 0, 0});
+    const Tree t = test::median_tree(s, 2);
+    const auto sets = make_ray_sets(s, {"primary", "random"}, test::small_rays());
+    for (const char* lt : {"bvh4q", "bvh8q"}) {
+      INFO(lt);
+      std::visit(
+          [&](const auto& w) {
+            const LayoutStats st = wide_stats(w);
+            CHECK(st.quantized);
+            CHECK(st.grid_area_ratio == 1.0);
+            CHECK(st.sah.cost == st.sah_exact.cost);
+            for (const RaySet& set : sets) CHECK(counted(w, s, set) == 0);
+          },
+          Layout::parse(lt).make(t, s, exec));
+    }
+  }
+  {
+    // A real mesh: the grid adds area and lets some boxes through, never fewer than the
+    // exact ones; the nodes are a third of bvh8's and a half of bvh4's bytes.
+    const Scene s = load_scene("cgal:bunny00", true);
+    const Tree t = Pipeline::parse("binned_sah").run(s, make_build_input(s), exec);
+    const auto sets = make_ray_sets(s, {"primary", "diffuse"}, test::small_rays());
+    const WideTree<8> e8 = collapse_wide<8>(t, CollapseConfig{});
+    const auto q8 = std::get<WideTree<8>>(Layout::parse("bvh8q").make(t, s, exec));
+    const auto q4 = std::get<WideTree<4>>(Layout::parse("bvh4q").make(t, s, exec));
+    const LayoutStats se = wide_stats(e8), sq = wide_stats(q8);
+    REQUIRE(q8.nodes.size() == e8.nodes.size());  // no leaf here needed splitting
+    CHECK(sq.inner_bytes * 256 == se.inner_bytes * 80);
+    CHECK(sq.leaf_bytes == se.leaf_bytes);
+    CHECK(wide_stats(q4).inner_bytes == q4.nodes.size() * 64);
+    CHECK(sq.grid_area_ratio > 1.0);
+    CHECK(sq.grid_mean_area_increase > 0.0);
+    CHECK(sq.sah.cost > sq.sah_exact.cost);
+    CHECK(sq.sah_exact.cost == Approx(se.sah.cost).epsilon(1e-12));
+    uint64_t grid_only = 0;
+    for (const RaySet& set : sets) grid_only += counted(q8, s, set);
+    CHECK(grid_only > 0);
+    // leaf=index: indices alone, 4 bytes a slot.
+    const auto qi = std::get<WideTree<8>>(Layout::parse("bvh8q:leaf=index").make(t, s, exec));
+    CHECK(wide_stats(qi).leaf_bytes == qi.refs.size() * 4);
+  }
+  {
+    // One leaf of 150 copies of a triangle (no builder can split them): the encoder
+    // makes it a node over pieces of at most 28, each within the leaf's box.
+    std::vector<Triangle> tris(150, Triangle{{0, 0, 0}, {1, 0, 0}, {0, 1, 0}});
+    const Scene s = test::scene_of(tris);
+    const Tree t = test::median_tree(s, 150);
+    REQUIRE(t.nodes.size() == 1);
+    const auto sets = make_ray_sets(s, {"primary", "random"}, test::small_rays());
+    const auto want = binary_hits(t, s, sets, exec);
+    for (const char* lt : {"bvh4q", "bvh8q", "bvh8q:leaf=index"}) {
+      INFO(lt);
+      std::visit(
+          [&](const auto& w) {
+            constexpr int W = std::decay_t<decltype(w)>::kWidth;
+            CHECK(w.nodes.size() > 1);
+            for (const WideNode<W>& n : w.nodes)
+              for (int k = 0; k < W; ++k) CHECK((!n.is_leaf(k) || n.count[k] <= 28));
+            check_wide(w, t, s);
+            check_same_hits(w, s, sets, want, exec);
+          },
+          Layout::parse(lt).make(t, s, exec));
+    }
+  }
 }
 
 TEST_CASE("eval --layout/--kernel: the kernel named in the result ran, forced kernels give the same hits, bad "

@@ -143,7 +143,10 @@ std::vector<std::string> timing_noise(const Timing& single, const Timing& all, u
 EvalResult evaluate(const Scene& scene, const Tree& tree, const std::vector<std::string>& ray_sets,
                     const EvalOptions& opt, const RayTracer* tracer) {
   std::set<std::string> seen;
-  bool need_oracle = opt.embree_native || scene.included_count() > opt.brute_force_max;
+  // The robust scene answers what brute force cannot: hits on big scenes, and the
+  // primary hits the secondary sets start from. Embree's timings build scenes of their
+  // own (embree_eval), so they need no oracle.
+  bool need_oracle = scene.included_count() > opt.brute_force_max;
   bool secondary = false;  // some set starts at the primary hits
   for (const auto& n : ray_sets) {
     const RaySetInfo& info = ray_set_info(n);  // throws InputError on unknown names
@@ -196,6 +199,11 @@ EvalResult evaluate(const Scene& scene, const Tree& tree, const std::vector<std:
     r.tri_tests = summarize_counts(std::move(tt));
     r.node_visits = summarize_counts(std::move(nv));
     r.leaf_visits = summarize_counts(std::move(lv));
+    if (trav.quantized()) {
+      std::vector<uint32_t> go(counters.size());
+      for (size_t i = 0; i < counters.size(); ++i) go[i] = counters[i].grid_only_entries;
+      r.grid_only_entries = summarize_counts(std::move(go));
+    }
     r.kernel = trav.kernel();
     r.hits = count_hits(hits);
     if (opt.keep_hits) r.answers = hits;  // the counting kernel's (the timed runs give the same bytes)

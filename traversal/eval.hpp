@@ -87,6 +87,9 @@ struct RaySetEval {
   Query query = Query::ClosestHit;
   uint64_t count = 0;
   CountSummary node_tests, tri_tests, node_visits, leaf_visits;
+  // Quantized layouts (RayTracer::quantized): child boxes entered that their exact
+  // boxes would have culled (RayCounters::grid_only_entries).
+  std::optional<CountSummary> grid_only_entries;
   std::string kernel;                        // the traversal kernel that ran (scalar, sse4, avx2, avx512)
   uint64_t hits = 0;
   std::optional<double> hit_fraction;        // hits / count; none for a set of no rays

@@ -39,6 +39,9 @@ struct RayCounters {
   uint32_t tri_tests = 0;    // ray-triangle tests
   uint32_t node_visits = 0;  // inner nodes entered (binary: the nodes whose two child boxes were tested)
   uint32_t leaf_visits = 0;  // leaves whose triangles were tested (their spread over rays is LCV)
+  // Quantized layouts: child boxes entered that the exact boxes would have culled (the
+  // grid's rounding outward); 0 elsewhere.
+  uint32_t grid_only_entries = 0;
 };
 
 enum class Query { ClosestHit, AnyHit };
@@ -59,6 +62,8 @@ class RayTracer {
                              std::span<RayCounters> counters, Executor& exec) const = 0;
   // The kernel's name in results: scalar, sse4, avx2, avx512.
   virtual std::string kernel() const = 0;
+  // Whether it traverses quantized boxes (its counters then count grid_only_entries).
+  virtual bool quantized() const { return false; }
 };
 
 class Traverser final : public RayTracer {

@@ -110,8 +110,12 @@ WideTraverser<W>::WideTraverser(const WideTree<W>& tree, const Scene& scene, Ker
   auto triangle = [&](uint32_t id) { return id == kEmptySlot ? Triangle{} : scene.triangles[id]; };
   // The SIMD kernels read a tree's packs and never its triangle array, so only the
   // scalar kernel, or a tree without packs, gets one (36 B per slot more otherwise).
-  const bool packs = tree.pack == 4;
-  if (!packs || fn_ == batch_fn<W>(Kernel::Scalar)) {
+  // Index leaves have neither: every kernel reads the scene's triangles.
+  const bool packs = tree.pack == 4 && !tree.index_leaves;
+  if (tree.index_leaves) {
+    BVHLAB_CHECK_EQ(tree.pack, 4u);
+    view_.scene_tris = scene.triangles.data();
+  } else if (!packs || fn_ == batch_fn<W>(Kernel::Scalar)) {
     tris_.reserve(tree.refs.size());
     for (uint32_t id : tree.refs) tris_.push_back(triangle(id));
   }
@@ -146,13 +150,18 @@ WideTraverser<W>::WideTraverser(const WideTree<W>& tree, const Scene& scene, Ker
       }
     }
   }
+  if (tree.quantized()) {
+    BVHLAB_CHECK_EQ(tree.qnodes.size(), tree.nodes.size());
+    BVHLAB_CHECK_EQ(tree.pack, 4u);
+    view_.qnodes = tree.qnodes.data();
+  }
   view_.nodes = tree.nodes.data();
   view_.node_count = tree.nodes.size();
   view_.tris = tris_.empty() ? nullptr : tris_.data();
   view_.packs = packs_.empty() ? nullptr : packs_.data();
   view_.ids = tree.refs.data();
   view_.stack_size = (W - 1) * (max_depth + 1) + 1;
-  const size_t bytes = tree.nodes.size() * sizeof(WideNode<W>) + packs_.size() * sizeof(TrianglePack4);
+  const size_t bytes = wide_inner_bytes(tree) + packs_.size() * sizeof(TrianglePack4);
   view_.prefetch = bytes > kPrefetchTreeBytes;
 }
 

@@ -14,7 +14,12 @@
 // kCullSlack).
 //
 // Counters per ray: node_visits (wide nodes entered), node_tests (child boxes tested,
-// empty slots not counted), tri_tests.
+// empty slots not counted), tri_tests, leaf_visits, and on quantized trees
+// grid_only_entries (children entered that their exact boxes would have culled).
+//
+// Quantized trees (core/wide_tree.hpp, QuantNode) run the same loop with each plane
+// decoded from its byte on the node's grid before the same slab arithmetic
+// (traversal/detail/wide_lanes.hpp, QuantBox): every kernel, every width.
 #pragma once
 
 #include <cstdint>
@@ -49,6 +54,12 @@ struct WideView {
                                            // where packs are set and the kernel reads them
   const TrianglePack4* packs = nullptr;    // per four slots, where the tree's pack is 4
   const uint32_t* ids = nullptr;
+  // A quantized tree (WideTree::quantized): the nodes the kernels traverse; `nodes`
+  // then holds the exact boxes, read only when counting (grid_only_entries).
+  const QuantNode<W>* qnodes = nullptr;
+  // Index leaves (WideTree::index_leaves): the scene's triangles, read through ids;
+  // tris and packs are null.
+  const Triangle* scene_tris = nullptr;
   uint32_t stack_size = 1;
   // Prefetch deferred children: pays where the tree does not fit the cache (the
   // 1.4M-triangle elephant: +10-15% on incoherent rays) and costs a few percent where
@@ -73,6 +84,7 @@ class WideTraverser final : public RayTracer {
   void trace_counted(std::span<const Ray> rays, Query q, std::span<Hit> hits, std::span<RayCounters> counters,
                      Executor& exec) const override;
   std::string kernel() const override { return to_string(kernel_); }
+  bool quantized() const override { return view_.qnodes != nullptr; }
 
   Hit closest_hit(const Ray& ray) const;
   Hit any_hit(const Ray& ray) const;

@@ -24,4 +24,19 @@ struct Lanes8 {
   static uint32_t le_mask(V a, V b) { return Mask::le(a, b); }
 };
 
+// Quantized planes eight at a time (vpmovzxbd, vcvtdq2ps), and the used slots of an
+// 8-wide node from its meta bytes in one compare (QuantBox of wide_lanes.hpp).
+struct QBytes8 {
+  static __m256 load(const uint8_t* p) {
+    return _mm256_cvtepi32_ps(_mm256_cvtepu8_epi32(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(p))));
+  }
+  template <int W>
+  static uint32_t used(const uint8_t* meta) {
+    static_assert(W == 8);
+    const __m128i empty =
+        _mm_cmpeq_epi8(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(meta)), _mm_set1_epi8(-1));
+    return ~uint32_t(_mm_movemask_epi8(empty)) & 0xffu;
+  }
+};
+
 }  // namespace

@@ -30,7 +30,25 @@ template <class L, int W, class Leaf>
 struct LaneBox {
   static_assert(W % L::N == 0);
   using V = typename L::V;
+  using Node = bvhlab::WideNode<W>;
   static constexpr bool kPacks = Leaf::kPacks;
+  static constexpr bool kQuant = false;
+  // The node vocabulary of wide_loop.hpp: a node by index, its used and leaf slots as
+  // bit masks, and a slot's child (node index or first triangle slot) and count (0 for
+  // a node, else its triangle slots).
+  static const Node& node(const bvhlab::WideView<W>& v, uint32_t i) { return v.nodes[i]; }
+  static uint32_t used(const Node& n) {
+    uint32_t m = 0;
+    for (int s = 0; s < W; ++s) m |= uint32_t(!n.empty(s)) << s;
+    return m;
+  }
+  static uint32_t leaves(const Node& n) {
+    uint32_t m = 0;
+    for (int s = 0; s < W; ++s) m |= uint32_t(n.count[s] != 0) << s;
+    return m;
+  }
+  static uint32_t child(const Node& n, int s) { return n.child[s]; }
+  static uint32_t count(const Node& n, int s) { return n.count[s]; }
   template <bool AnyHit>
   bool leaf(const bvhlab::TrianglePack4& p, uint32_t n, const bvhlab::RayPrecomp& r, bvhlab::Hit& best) const {
     return Leaf::template test<AnyHit>(p, n, r, best);
@@ -67,6 +85,71 @@ struct LaneBox {
       mask |= L::le_mask(tn, tf) << h;
     }
     return mask;
+  }
+};
+
+// The exact boxes one at a time: what a quantized tree's counting compares its grid
+// boxes with (wide_loop.hpp, grid_only_entries).
+template <int W>
+using ExactBoxTest = LaneBox<bvhlab::simd::Lanes1, W, ScalarLeaf>;
+
+// Quantized nodes (core/wide_tree.hpp, QuantNode): each plane decoded as origin +
+// float(q) * cell, in the encoder's float operations, then the slab arithmetic of
+// LaneBox on the decoded planes, so a child is entered wherever its exact box would
+// be. Q turns N bytes into N float lanes (load) and says which of W slots are used
+// (used): one byte at a time here (QBytes1), the kernels' own instructions elsewhere.
+template <class L, int W, class Leaf, class Q>
+struct QuantBox {
+  static_assert(W % L::N == 0);
+  using V = typename L::V;
+  using Node = bvhlab::QuantNode<W>;
+  static constexpr bool kPacks = Leaf::kPacks;
+  static constexpr bool kQuant = true;
+  static const Node& node(const bvhlab::WideView<W>& v, uint32_t i) { return v.qnodes[i]; }
+  static uint32_t used(const Node& n) { return Q::template used<W>(n.meta); }
+  static uint32_t leaves(const Node& n) { return used(n) & ~uint32_t(n.inner); }
+  static uint32_t child(const Node& n, int s) { return (n.inner >> s) & 1u ? n.child_base + n.meta[s] : n.leaf_first(s); }
+  static uint32_t count(const Node& n, int s) { return (n.inner >> s) & 1u ? 0u : 4u * n.leaf_packs(s); }
+  template <bool AnyHit>
+  bool leaf(const bvhlab::TrianglePack4& p, uint32_t n, const bvhlab::RayPrecomp& r, bvhlab::Hit& best) const {
+    return Leaf::template test<AnyHit>(p, n, r, best);
+  }
+  using RayState = typename LaneBox<L, W, Leaf>::RayState;  // row offsets count bytes here, floats there
+  uint32_t test(const Node& n, const RayState& rs, float cull, float* tnear) const {
+    const uint8_t* rows = &n.qlo[0][0];  // qlo[3][W] then qhi[3][W], contiguous
+    const V scale = L::splat(bvhlab::kBoxFarScale), vcull = L::splat(cull);
+    V origin[3], cell[3];
+    for (int a = 0; a < 3; ++a) {
+      origin[a] = L::splat(n.origin[a]);
+      cell[a] = L::splat(__builtin_bit_cast(float, uint32_t(n.exp[a] + 127) << 23));
+    }
+    uint32_t mask = 0;
+    for (int h = 0; h < W; h += L::N) {
+      V tn = rs.tmin, box_far = L::splat(__builtin_inff());
+      for (int a = 0; a < 3; ++a) {
+        const V np = origin[a] + Q::load(rows + rs.near_at[a] + h) * cell[a];
+        const V fp = origin[a] + Q::load(rows + rs.far_at[a] + h) * cell[a];
+        const V nd = (np - rs.org[a]) * rs.inv[a];
+        const V fd = (fp - rs.org[a]) * rs.inv[a];
+        tn = L::max(nd, tn);
+        box_far = L::min(fd, box_far);
+      }
+      const V tf = L::min(box_far * scale, vcull);
+      L::store(tnear + h, tn);
+      mask |= L::le_mask(tn, tf) << h;
+    }
+    return mask & used(n);
+  }
+};
+
+// One byte, one lane: the scalar kernel's.
+struct QBytes1 {
+  static float load(const uint8_t* p) { return float(*p); }
+  template <int W>
+  static uint32_t used(const uint8_t* meta) {
+    uint32_t m = 0;
+    for (int s = 0; s < W; ++s) m |= uint32_t(meta[s] != bvhlab::QuantNode<W>::kEmptyMeta) << s;
+    return m;
   }
 };
 

@@ -23,21 +23,54 @@ struct WideStackEntry {
   float tnear;
 };
 
-// The triangles of one leaf into best; true when an any-hit query may stop.
+// The triangles of one leaf into best; true when an any-hit query may stop. `count`
+// is the leaf's slots; a quantized node knows only its packs, so there the padding at
+// the leaf's end (kEmptySlot) is left out here (leaf_triangles).
+template <class BoxTest, int W>
+inline uint32_t leaf_triangles(const bvhlab::WideView<W>& v, uint32_t first, uint32_t count) {
+  if constexpr (BoxTest::kQuant) {
+    while (count > 0 && v.ids[first + count - 1] == bvhlab::kEmptySlot) --count;
+  }
+  return count;
+}
+
 template <class BoxTest, int W, bool AnyHit>
 inline bool test_leaf(const bvhlab::WideView<W>& v, const BoxTest& box, const bvhlab::RayPrecomp& rp, uint32_t first,
                       uint32_t count, bvhlab::Hit& best) {
   using namespace bvhlab;
   if (BoxTest::kPacks && v.packs) {
-    // Four at a time from the leaf's packs (its first slot is a multiple of 4).
+    // Four at a time from the leaf's packs (its first slot is a multiple of 4). On a
+    // quantized tree the last pack's own ids say how many of its lanes are triangles,
+    // which keeps the refs array out of the cache.
     const TrianglePack4* p = v.packs + first / 4;
-    for (uint32_t left = count; left > 0; left -= left < 4 ? left : 4, ++p)
-      if (box.template leaf<AnyHit>(*p, left < 4 ? left : 4, rp, best)) return true;
+    for (uint32_t left = count; left > 0; left -= left < 4 ? left : 4, ++p) {
+      uint32_t n = left < 4 ? left : 4;
+      if (BoxTest::kQuant && left == 4)
+        n -= uint32_t(p->id[3] == kEmptySlot) + uint32_t(p->id[2] == kEmptySlot) + uint32_t(p->id[1] == kEmptySlot);
+      if (box.template leaf<AnyHit>(*p, n, rp, best)) return true;
+    }
+    return false;
+  }
+  count = leaf_triangles<BoxTest, W>(v, first, count);
+  if (BoxTest::kPacks && v.scene_tris) {
+    // Index leaves: packs gathered from the scene's triangles.
+    for (uint32_t at = first, left = count; left > 0; left -= left < 4 ? left : 4, at += 4) {
+      const uint32_t n = left < 4 ? left : 4;
+      alignas(32) TrianglePack4 g;
+      for (uint32_t lane = 0; lane < 4; ++lane) {
+        const uint32_t id = lane < n ? v.ids[at + lane] : v.ids[at];
+        const float* f = &v.scene_tris[id].v0.x;
+        for (int k = 0; k < 9; ++k) g.v[k][lane] = f[k];
+        g.id[lane] = id;
+      }
+      if (box.template leaf<AnyHit>(g, n, rp, best)) return true;
+    }
     return false;
   }
   for (uint32_t k = first; k < first + count; ++k) {
+    const Triangle& tri = v.scene_tris ? v.scene_tris[v.ids[k]] : v.tris[k];
     float t, u, w;
-    if (intersect_triangle(rp, v.tris[k], best.t, t, u, w) && closer(t, v.ids[k], best)) {
+    if (intersect_triangle(rp, tri, best.t, t, u, w) && closer(t, v.ids[k], best)) {
       best = Hit{v.ids[k], t, u, w};
       if constexpr (AnyHit) return true;
     }
@@ -60,38 +93,46 @@ inline bvhlab::Hit wide_trace_one(const bvhlab::WideView<W>& v, const BoxTest& b
     }
   };
   const typename BoxTest::RayState rs(rp);
+  // Counting on a quantized tree also tests the exact boxes (grid_only_entries).
+  const typename ExactBoxTest<W>::RayState rs1(rp);
   best.t = ray.tmax;  // doubles as the culling distance; a miss ends with t = +inf
   uint32_t sp = 0;
   uint32_t cur_child = 0, cur_count = 0;  // the root node
   for (;;) {
     if (cur_count != 0) {
       if constexpr (Count) {
-        c->tri_tests += cur_count;
+        c->tri_tests += leaf_triangles<BoxTest, W>(v, cur_child, cur_count);
         ++c->leaf_visits;
       }
       need_shear();
       if (test_leaf<BoxTest, W, AnyHit>(v, box, rp, cur_child, cur_count, best)) return best;
     } else {
-      const WideNode<W>& n = v.nodes[cur_child];
+      const typename BoxTest::Node& n = BoxTest::node(v, cur_child);
       alignas(64) float tn[W];
       uint32_t mask = box.test(n, rs, best.t * kCullSlack, tn);
       if constexpr (Count) {
         ++c->node_visits;
-        for (int s = 0; s < W; ++s) c->node_tests += n.empty(s) ? 0u : 1u;
+        c->node_tests += uint32_t(__builtin_popcount(BoxTest::used(n)));
+        if constexpr (BoxTest::kQuant) {
+          // The children the exact boxes would not have let in.
+          alignas(64) float exact_tn[W];
+          const uint32_t exact = ExactBoxTest<W>().test(v.nodes[cur_child], rs1, best.t * kCullSlack, exact_tn);
+          c->grid_only_entries += uint32_t(__builtin_popcount(mask & ~exact));
+        }
       }
       if constexpr (AnyHit) {
         // Any hit: the leaves among the hit children first, as they can end the query
         // without another node load.
-        uint32_t leaves = 0;
-        for (int s = 0; s < W; ++s) leaves |= uint32_t(n.count[s] != 0) << s;
+        const uint32_t leaves = BoxTest::leaves(n);
         for (uint32_t m = mask & leaves; m; m &= m - 1) {
           const int s = __builtin_ctz(m);
+          const uint32_t first = BoxTest::child(n, s), cnt = BoxTest::count(n, s);
           if constexpr (Count) {
-            c->tri_tests += n.count[s];
+            c->tri_tests += leaf_triangles<BoxTest, W>(v, first, cnt);
             ++c->leaf_visits;
           }
           need_shear();
-          if (test_leaf<BoxTest, W, AnyHit>(v, box, rp, n.child[s], n.count[s], best)) return best;
+          if (test_leaf<BoxTest, W, AnyHit>(v, box, rp, first, cnt, best)) return best;
         }
         mask &= ~leaves;
       }
@@ -110,21 +151,22 @@ inline bvhlab::Hit wide_trace_one(const bvhlab::WideView<W>& v, const BoxTest& b
           order[j] = uint32_t(s);
         }
         for (int j = k - 1; j > 0; --j) {
-          const uint32_t ch = n.child[order[j]], cnt = n.count[order[j]];
+          const int s = int(order[j]);
+          const uint32_t ch = BoxTest::child(n, s), cnt = BoxTest::count(n, s);
           // Deferred children are most often visited later: on a tree beyond the last
           // cache level, start their loads now (WideView::prefetch).
           if (v.prefetch) {
             if (cnt == 0) {
-              const char* pn = reinterpret_cast<const char*>(v.nodes + ch);
-              for (int line = 0; line < int(sizeof(WideNode<W>)); line += 64) __builtin_prefetch(pn + line);
+              const char* pn = reinterpret_cast<const char*>(&BoxTest::node(v, ch));
+              for (int line = 0; line < int(sizeof(typename BoxTest::Node)); line += 64) __builtin_prefetch(pn + line);
             } else if (v.packs) {
               __builtin_prefetch(v.packs + ch / 4);
             }
           }
-          stack[sp++] = {ch, cnt, tn[order[j]]};
+          stack[sp++] = {ch, cnt, tn[s]};
         }
-        cur_child = n.child[order[0]];
-        cur_count = n.count[order[0]];
+        cur_child = BoxTest::child(n, int(order[0]));
+        cur_count = BoxTest::count(n, int(order[0]));
         continue;
       }
     }

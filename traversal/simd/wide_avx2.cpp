@@ -23,7 +23,8 @@ struct Avx2Mask {
 }  // namespace
 
 void trace_avx2_8(const WideView<8>& v, const Ray* rays, size_t n, Query q, Hit* hits, RayCounters* c) {
-  wide_trace_batch<8, LaneBox<Lanes8<Avx2Mask>, 8, Pack4Leaf>>(v, rays, n, q, hits, c);
+  if (v.qnodes) wide_trace_batch<8, QuantBox<Lanes8<Avx2Mask>, 8, Pack4Leaf, QBytes8>>(v, rays, n, q, hits, c);
+  else wide_trace_batch<8, LaneBox<Lanes8<Avx2Mask>, 8, Pack4Leaf>>(v, rays, n, q, hits, c);
 }
 
 }  // namespace bvhlab::simd
