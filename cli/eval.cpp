@@ -88,6 +88,16 @@ int run_eval(EvalCliOptions& o) {
         }
         std::cout << "\n";
       }
+    // Embree's other accelerators: memory, build and each set's rate.
+    if (j.contains("embree_native") && j["embree_native"].contains("accels"))
+      for (const Json& a : j["embree_native"]["accels"]) {
+        std::cout << "  embree " << a["accel"].get<std::string>() << "  memory " << std::setprecision(1)
+                  << a.value("memory_bytes", 0.0) / 1048576.0 << " MiB  build " << a.value("build_ms", 0.0) << " ms";
+        for (auto& [name, e] : a["rays"].items())
+          if (!e["mrays_per_s"].is_null())
+            std::cout << "  " << name << " " << std::setprecision(2) << e["mrays_per_s"].get<double>() << " Mrays/s";
+        std::cout << "\n";
+      }
     if (heatmap) {
       const std::string stem = heatmap_stem(scene.name, spec.heatmap.label, spec.layout);
       std::cout << "  heatmaps " << (std::filesystem::path(spec.heatmap.dir) / stem).string()

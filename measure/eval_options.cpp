@@ -10,6 +10,8 @@
 #include "core/error.hpp"
 #include "measure/heatmap.hpp"
 #include "measure/output_paths.hpp"
+#include "measure/measure.hpp"
+#include "traversal/embree_scene.hpp"
 #include "traversal/exact.hpp"
 #include "traversal/ray_file.hpp"
 #include "traversal/rays.hpp"
@@ -162,6 +164,15 @@ std::vector<EvalOption> make_table() {
     o.build.name = "--embree-native";
     o.build.help = "also time Embree's own scene build (rtcCommitScene, MEDIUM and HIGH), as many runs: embree_native";
     o.experiment.name = "embree_native";
+    t.push_back(std::move(o));
+  }
+  {
+    EvalOption o = text_option(
+        "embree_accel", EvalType::Text, [](EvalRequest& r) -> auto& { return r.spec.embree_accel; },
+        "also time these of Embree's triangle accelerators (its device configuration tri_accel), comma-separated: "
+        "bvh4.triangle4, bvh8.triangle4, qbvh8.triangle4i, ... (docs/evaluation.md); each gets its build time, "
+        "memory and Mrays/s in embree_native.accels");
+    o.eval.name = "--embree-accel";
     t.push_back(std::move(o));
   }
   {
@@ -330,6 +341,22 @@ bool check_eval_request(EvalRequest& r, EvalReader reader) {
   check_output_dir(s.heatmap.dir, heatmap);
   check_output_file(s.debug_out, eval_option_name("debug_out", reader), false);
   check_output_file(s.hits_out, eval_option_name("hits_out", reader), false);
+  s.embree_accels.clear();
+  if (!s.embree_accel.empty()) {
+    const std::string& name = eval_option_name("embree_accel", reader);
+    for (const std::string& a : split_list(s.embree_accel)) {
+      if (a == "default") throw InputError(name + ": 'default' is timed always (embree_native); name others");
+      try {
+        embree_device_for(a);
+      } catch (const InputError& e) {
+        throw InputError(name + ": " + e.what());
+      }
+      if (std::find(s.embree_accels.begin(), s.embree_accels.end(), a) != s.embree_accels.end())
+        throw InputError(name + ": '" + a + "' given twice");
+      s.embree_accels.push_back(a);
+    }
+    if (!s.embree_native) throw InputError(name + ": needs Embree's baseline, which is off");
+  }
   const std::string& query_name = eval_option_name("ray_query", reader);
   if (!s.ray_query.empty() && s.ray_query != "closest" && s.ray_query != "any")
     throw InputError(query_name + " " + s.ray_query + ": closest or any");

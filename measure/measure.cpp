@@ -76,7 +76,8 @@ Json camera_json(const std::optional<Camera>& c) {
 }
 
 Json embree_native_json(const EmbreeNativeEval& e, unsigned threads) {
-  Json j{{"quality", e.quality}, {"scene_flags", e.flags}, {"threads", threads}};
+  Json j{{"quality", e.quality}, {"scene_flags", e.flags}, {"accel", e.accel}, {"threads", threads}};
+  if (e.memory_bytes > 0) j["memory_bytes"] = e.memory_bytes;
   if (e.build.median_ms > 0.0) {
     j["build_ms"] = e.build_ms;
     j["build_time_ms"] = timing_json(e.build);
@@ -201,14 +202,20 @@ size_t add_exact(Json& rays, Json& debug, const Scene& scene, const Tree& tree, 
 // builds already, only the rays are added.
 void add_embree_native(Json& j, const EvalResult& r) {
   if (r.embree_native.empty()) return;
+  Json accels = Json::array();
+  for (const EmbreeNativeEval& e : r.embree_accels) accels.push_back(embree_native_json(e, r.threads));
   if (j.contains("embree_native")) {
-    j["embree_native"]["rays"] = embree_native_json(r.embree_native[0], r.threads)["rays"];
+    const Json traced = embree_native_json(r.embree_native[0], r.threads);
+    j["embree_native"]["rays"] = traced["rays"];
+    if (traced.contains("memory_bytes")) j["embree_native"]["memory_bytes"] = traced["memory_bytes"];
+    if (!accels.empty()) j["embree_native"]["accels"] = std::move(accels);
     return;
   }
   j["embree_native"] = embree_native_json(r.embree_native[0], r.threads);
   Json other = Json::array();
   for (size_t k = 1; k < r.embree_native.size(); ++k) other.push_back(embree_native_json(r.embree_native[k], r.threads));
   if (!other.empty()) j["embree_native"]["other"] = std::move(other);
+  if (!accels.empty()) j["embree_native"]["accels"] = std::move(accels);
 }
 
 Json sah_json(const SahResult& s) {
@@ -317,6 +324,7 @@ void add_evaluation(Json& j, const Scene& scene, const Tree& tree, const EvalSpe
   eo.threads = threads;
   eo.timing_repeats = spec.trace_runs;
   eo.embree_native = spec.embree_native;
+  eo.embree_accels = spec.embree_accels;
   if (j.contains("embree_native")) eo.embree_build_runs = 0;  // measure() timed them
   eo.keep_counts = !spec.heatmap.dir.empty() || kept != nullptr;
   eo.keep_hits = !spec.hits_out.empty() || kept != nullptr;

@@ -47,6 +47,10 @@ struct EvalSpec {
   std::shared_ptr<const RaySet> file_rays;
   std::string ray_file;   // eval --ray-file: the .npy to read
   std::string ray_query;  // closest (default) or any: the file's query
+  // Embree's triangle accelerators timed beside its default (embree_native.accels),
+  // comma-separated as given, and as checked names.
+  std::string embree_accel;
+  std::vector<std::string> embree_accels;
   std::string hits_out;   // each traced set's answers (.npy; STEM.<set>.npy when several)
 };
 

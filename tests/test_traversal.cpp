@@ -1555,4 +1555,50 @@ TEST_CASE("ray files: an .npy of rays traced as rays.file, the answers written a
   }
 }
 
+
+TEST_CASE("eval --embree-accel: each accelerator's build, memory and rates beside Embree's default, bad lists refused",
+          "[traversal][embree]") {
+  using test::run_cmd;
+  const std::string d = test::scratch_dir("embree_accel");
+  const std::string scene = "proc:random:n=4000";
+  REQUIRE(run_cmd({"build", scene, "--builder", "binned_sah", "--tree", d + "/t.bvh", "--quiet"}).code == 0);
+  REQUIRE(run_cmd({"eval", scene, "--tree", d + "/t.bvh", "--rays", "primary,shadow", "--width", "32",
+                   "--embree-accel", "bvh4.triangle4,qbvh8.triangle4i", "--exact-rays", "0", "--trace-runs", "1",
+                   "--json", d + "/e.json", "--quiet"})
+              .code == 0);
+  const nlohmann::json e = nlohmann::json::parse(test::slurp(d + "/e.json"));
+  const nlohmann::json& n = e["embree_native"];
+  CHECK(n["accel"] == "default");
+  CHECK(n["memory_bytes"].get<int64_t>() > 0);
+  REQUIRE(n["accels"].size() == 2);
+  CHECK(n["accels"][0]["accel"] == "bvh4.triangle4");
+  CHECK(n["accels"][1]["accel"] == "qbvh8.triangle4i");
+  for (const auto& a : n["accels"]) {
+    INFO(a.dump());
+    CHECK(a["quality"] == "medium");
+    CHECK(a["scene_flags"] == "default");
+    CHECK(a["memory_bytes"].get<int64_t>() > 0);
+    CHECK(a["build_time_ms"]["min"].get<double>() > 0.0);
+    for (const char* set : {"primary", "shadow"}) {
+      CHECK(a["rays"][set]["hits"] == n["rays"][set]["hits"]);  // the same answers, from another tree
+      CHECK(a["rays"][set]["mrays_per_s"].get<double>() > 0.0);
+    }
+  }
+  // Quantized nodes and index leaves hold less than the default BVH8 of triangle4.
+  CHECK(n["accels"][1]["memory_bytes"].get<int64_t>() < n["memory_bytes"].get<int64_t>());
+  for (const auto& [list, msg] : std::vector<std::pair<std::string, std::string>>{
+           {"bvh9", "--embree-accel: Embree accelerator 'bvh9': unknown; one of default, "},
+           {"default", "'default' is timed always"},
+           {"bvh4.triangle4,bvh4.triangle4", "'bvh4.triangle4' given twice"}}) {
+    const test::CmdResult bad = run_cmd({"eval", scene, "--tree", d + "/t.bvh", "--embree-accel", list});
+    INFO(bad.err);
+    CHECK(bad.code == 2);
+    CHECK(bad.err.find(msg) != std::string::npos);
+  }
+  const test::CmdResult off =
+      run_cmd({"eval", scene, "--tree", d + "/t.bvh", "--embree-accel", "bvh4.triangle4", "--no-embree"});
+  CHECK(off.code == 2);
+  CHECK(off.err.find("needs Embree's baseline") != std::string::npos);
+}
+
 }  // namespace test_traversal_ray_files

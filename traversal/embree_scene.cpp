@@ -5,7 +5,10 @@
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
+#include <algorithm>
 #include <chrono>
+#include <map>
+#include <mutex>
 #include <cmath>
 #include <sstream>
 
@@ -47,14 +50,55 @@ RTCRay to_rtc(const Ray& r) {
 
 }  // namespace
 
+namespace {
+
+// Bytes Embree's devices hold, counted by their memory monitor callbacks.
+std::atomic<int64_t> embree_bytes{0};
+
+bool count_bytes(void*, ssize_t bytes, bool) {
+  embree_bytes.fetch_add(int64_t(bytes), std::memory_order_relaxed);
+  return true;
+}
+
+RTCDevice new_device(const std::string& accel) {
+  const std::string config = accel == "default" ? "" : "tri_accel=" + accel;
+  RTCDevice d = rtcNewDevice(config.empty() ? nullptr : config.c_str());
+  if (!d)
+    throw InternalError("Embree: rtcNewDevice(\"" + config + "\") failed (error " +
+                        std::to_string(int(rtcGetDeviceError(nullptr))) + ")");
+  rtcSetDeviceMemoryMonitorFunction(d, count_bytes, nullptr);
+  return d;
+}
+
+}  // namespace
+
 RTCDevice embree_native_device() {
   // One device per process: devices own thread pools and are expensive to create.
-  static RTCDevice device = [] {
-    RTCDevice d = rtcNewDevice(nullptr);
-    if (!d) throw InternalError("Embree: rtcNewDevice failed (error " + std::to_string(int(rtcGetDeviceError(nullptr))) + ")");
-    return d;
-  }();
+  static RTCDevice device = new_device("default");
   return device;
+}
+
+const std::vector<std::string>& embree_accels() {
+  static const std::vector<std::string> all{"default",          "bvh4.triangle4",  "bvh4.triangle4v",
+                                            "bvh4.triangle4i",  "bvh8.triangle4",  "bvh8.triangle4v",
+                                            "bvh8.triangle4i",  "qbvh4.triangle4i", "qbvh8.triangle4i"};
+  return all;
+}
+
+RTCDevice embree_device_for(const std::string& accel) {
+  const auto& all = embree_accels();
+  if (std::find(all.begin(), all.end(), accel) == all.end()) {
+    std::string names;
+    for (const std::string& a : all) names += (names.empty() ? "" : ", ") + a;
+    throw InputError("Embree accelerator '" + accel + "': unknown; one of " + names);
+  }
+  if (accel == "default") return embree_native_device();
+  static std::mutex m;
+  static std::map<std::string, RTCDevice> devices;
+  std::lock_guard<std::mutex> lock(m);
+  auto it = devices.find(accel);
+  if (it == devices.end()) it = devices.emplace(accel, new_device(accel)).first;
+  return it->second;
 }
 
 bool embree_accepts(const Ray& r) {
@@ -62,8 +106,10 @@ bool embree_accepts(const Ray& r) {
          component_ok(r.dir.y) && component_ok(r.dir.z) && r.tmin >= 0.f && !std::isnan(r.tmax) && r.tmin <= r.tmax;
 }
 
-EmbreeScene::EmbreeScene(const Scene& scene, EmbreeQuality quality, EmbreeFlags flags) : quality_(quality), flags_(flags) {
-  RTCDevice dev = embree_native_device();
+EmbreeScene::EmbreeScene(const Scene& scene, EmbreeQuality quality, EmbreeFlags flags, const std::string& accel)
+    : quality_(quality), flags_(flags) {
+  RTCDevice dev = embree_device_for(accel);
+  const int64_t bytes_before = embree_bytes.load();
   ids_.reserve(scene.included_count());
   for (uint32_t i = 0, e = 0; i < scene.triangle_count(); ++i) {
     if (e < scene.excluded.size() && scene.excluded[e] == i) { ++e; continue; }
@@ -106,6 +152,7 @@ EmbreeScene::EmbreeScene(const Scene& scene, EmbreeQuality quality, EmbreeFlags 
   rtcCommitScene(scene_);
   check_device(dev, "rtcCommitScene");
   build_ms_ = ms_since(t0);
+  memory_bytes_ = embree_bytes.load() - bytes_before;
 }
 
 EmbreeScene::~EmbreeScene() {

@@ -44,6 +44,14 @@ inline const char* to_string(EmbreeFlags f) { return f == EmbreeFlags::Robust ? 
 // InternalError if Embree cannot create one.
 RTCDevice embree_native_device();
 
+// Embree's triangle accelerators a device can be configured to build (its device
+// configuration `tri_accel`): "default" (Embree's own choice for this CPU and build
+// quality) first, then the explicit ones.
+const std::vector<std::string>& embree_accels();
+// The device for one of them (one per accelerator and process; "default" is
+// embree_native_device()). InputError naming the accelerators for an unknown one.
+RTCDevice embree_device_for(const std::string& accel);
+
 // Embree 3 rejects (asserts on) rays with non-finite or huge (> 1.844e18) origin or
 // direction components, and tnear > tfar; we also require 0 <= tnear.
 bool embree_accepts(const Ray& ray);
@@ -52,13 +60,18 @@ class EmbreeScene {
  public:
   // Builds (rtcCommitScene) and records the build time. A scene with no included
   // triangles gives an empty Embree scene whose queries all miss.
+  // `accel`: the device's triangle accelerator (embree_accels()).
   explicit EmbreeScene(const Scene& scene, EmbreeQuality quality = EmbreeQuality::Medium,
-                       EmbreeFlags flags = EmbreeFlags::Robust);
+                       EmbreeFlags flags = EmbreeFlags::Robust, const std::string& accel = "default");
   ~EmbreeScene();
   EmbreeScene(const EmbreeScene&) = delete;
   EmbreeScene& operator=(const EmbreeScene&) = delete;
 
   double build_ms() const { return build_ms_; }
+  // What Embree's allocations grew by from before the geometry to after the commit (its
+  // device memory monitor): the vertex and index buffers it holds and its BVH. Exact
+  // while no other scene of the same device is built at the same time.
+  int64_t memory_bytes() const { return memory_bytes_; }
   EmbreeQuality quality() const { return quality_; }
   EmbreeFlags flags() const { return flags_; }
 
@@ -78,6 +91,7 @@ class EmbreeScene {
   EmbreeQuality quality_;
   EmbreeFlags flags_;
   double build_ms_ = 0.0;
+  int64_t memory_bytes_ = 0;
   mutable std::atomic<uint64_t> rejected_{0};
 };
 

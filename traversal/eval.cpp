@@ -53,19 +53,24 @@ uint64_t count_refused(const std::vector<Ray>& rays) {
 // Embree's speed at `quality`, with Embree's default scene flags: what a user of Embree
 // gets without asking (the robust scene, slower, stays the reference of hits).
 EmbreeNativeEval embree_eval(EmbreeQuality quality, const std::vector<RaySet>& sets, Executor& exec,
-                             const EvalOptions& opt, const Scene& scene, uint64_t& rejected) {
+                             const EvalOptions& opt, const Scene& scene, uint64_t& rejected,
+                             const std::string& accel = "default", uint32_t build_runs = 0) {
   EmbreeNativeEval e;
   e.quality = to_string(quality);
   e.flags = to_string(EmbreeFlags::Default);
+  e.accel = accel;
   // The first build is cold (Embree's thread pool and allocator warm up in it); time
   // fresh builds of the same quality and flags.
   std::unique_ptr<EmbreeScene> fast;
-  exec.run_embree([&] { fast = std::make_unique<EmbreeScene>(scene, quality, EmbreeFlags::Default); });
+  exec.run_embree([&] { fast = std::make_unique<EmbreeScene>(scene, quality, EmbreeFlags::Default, accel); });
   const EmbreeScene& es = *fast;
-  if (opt.embree_build_runs > 0) {
+  e.memory_bytes = es.memory_bytes();
+  build_runs = std::max(build_runs, opt.embree_build_runs);
+  if (build_runs > 0) {
     std::vector<double> ms;
-    for (uint32_t r = 0; r < opt.embree_build_runs; ++r)
-      ms.push_back(exec.run_embree([&] { return EmbreeScene(scene, quality, EmbreeFlags::Default).build_ms(); }));
+    for (uint32_t r = 0; r < build_runs; ++r)
+      ms.push_back(
+          exec.run_embree([&] { return EmbreeScene(scene, quality, EmbreeFlags::Default, accel).build_ms(); }));
     e.build = timing_of(std::move(ms));
     e.build_ms = e.build.median_ms;
   }
@@ -97,7 +102,10 @@ EmbreeNativeEval embree_native_build(const Scene& scene, EmbreeQuality quality, 
   EmbreeNativeEval e;
   e.quality = to_string(quality);
   e.flags = to_string(EmbreeFlags::Default);
-  exec.run_embree([&] { EmbreeScene warm(scene, quality, EmbreeFlags::Default); });  // Embree's thread pool and allocator
+  exec.run_embree([&] {  // Embree's thread pool and allocator
+    EmbreeScene warm(scene, quality, EmbreeFlags::Default);
+    e.memory_bytes = warm.memory_bytes();
+  });
   std::vector<double> ms;
   for (uint32_t r = 0; r < std::max(1u, runs); ++r)
     ms.push_back(exec.run_embree([&] { return EmbreeScene(scene, quality, EmbreeFlags::Default).build_ms(); }));
@@ -232,6 +240,9 @@ EvalResult evaluate(const Scene& scene, const Tree& tree, const std::vector<std:
     res.embree_native.push_back(embree_eval(EmbreeQuality::Medium, sets, exec, opt, scene, res.embree_rejected_rays));
     if (opt.embree_high)
       res.embree_native.push_back(embree_eval(EmbreeQuality::High, sets, exec, opt, scene, res.embree_rejected_rays));
+    for (const std::string& a : opt.embree_accels)
+      res.embree_accels.push_back(
+          embree_eval(EmbreeQuality::Medium, sets, exec, opt, scene, res.embree_rejected_rays, a, 3));
   }
   if (oracle) res.embree_rejected_rays += oracle->rejected();
   res.sets = std::move(sets);

@@ -48,6 +48,10 @@ struct EvalOptions {
   bool embree_high = false;      // ... at HIGH quality too (spatial splits), besides MEDIUM
   uint32_t timing_repeats = 5;   // >= 1
   uint32_t embree_build_runs = 3;  // 0: no build timing (the caller timed the builds)
+  // Embree's triangle accelerators to time beside its default one (embree_accels():
+  // bvh4.triangle4, qbvh8.triangle4i, ...), each at MEDIUM with the default flags:
+  // EvalResult::embree_accels. Each takes at least 3 timed builds.
+  std::vector<std::string> embree_accels;
   uint32_t brute_force_max = kBruteForceMaxTriangles;
   // Keep every ray's counters in RaySetEval::counters (heatmaps, the Python module);
   // off by default, as a set of a million rays holds 12 MB of them.
@@ -134,6 +138,8 @@ struct EmbreeSetEval {
 
 struct EmbreeNativeEval {
   std::string quality;  // "medium" or "high"
+  std::string accel = "default";  // the device's triangle accelerator (embree_accels())
+  int64_t memory_bytes = 0;       // Embree's allocations for the scene (EmbreeScene::memory_bytes)
   std::string flags = "default";  // the scene flags timed: Embree's default (EmbreeFlags)
   double build_ms = 0.0;  // median
   Timing build;
@@ -148,6 +154,7 @@ struct EvalResult {
   std::optional<Camera> camera;
   std::vector<RaySetEval> rays;                   // in the order asked
   std::vector<EmbreeNativeEval> embree_native;    // empty unless options.embree_native
+  std::vector<EmbreeNativeEval> embree_accels;    // options.embree_accels, in that order
   // Rays Embree would have asserted on (coordinates beyond 1.844e18: embree_accepts),
   // answered as misses by the Embree oracle, reference and timings; 0 for sane scenes.
   uint64_t embree_rejected_rays = 0;

@@ -119,6 +119,7 @@ struct QuantBox {
     const uint8_t* rows = &n.qlo[0][0];  // qlo[3][W] then qhi[3][W], contiguous
     const V scale = L::splat(bvhlab::kBoxFarScale), vcull = L::splat(cull);
     V origin[3], cell[3];
+#pragma GCC unroll 3
     for (int a = 0; a < 3; ++a) {
       origin[a] = L::splat(n.origin[a]);
       cell[a] = L::splat(__builtin_bit_cast(float, uint32_t(n.exp[a] + 127) << 23));
@@ -126,6 +127,7 @@ struct QuantBox {
     uint32_t mask = 0;
     for (int h = 0; h < W; h += L::N) {
       V tn = rs.tmin, box_far = L::splat(__builtin_inff());
+#pragma GCC unroll 3
       for (int a = 0; a < 3; ++a) {
         const V np = origin[a] + Q::load(rows + rs.near_at[a] + h) * cell[a];
         const V fp = origin[a] + Q::load(rows + rs.far_at[a] + h) * cell[a];
