@@ -34,8 +34,9 @@ bool cpu_has(Kernel k) {
   switch (k) {
     case Kernel::Scalar: return true;
     case Kernel::Sse4: return __builtin_cpu_supports("sse4.1");
-    case Kernel::Avx2: return __builtin_cpu_supports("avx2");
-    case Kernel::Avx512: return __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512vl");
+    case Kernel::Avx2: return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+    case Kernel::Avx512:
+      return __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512vl") && __builtin_cpu_supports("fma");
   }
   return false;
 }

@@ -24,11 +24,13 @@ struct Lanes8 {
   static uint32_t le_mask(V a, V b) { return Mask::le(a, b); }
 };
 
-// Quantized planes eight at a time (vpmovzxbd, vcvtdq2ps), and the used slots of an
-// 8-wide node from its meta bytes in one compare (QuantBox of wide_lanes.hpp).
+// Quantized planes eight at a time (vpmovzxbd, vcvtdq2ps, vfmadd: q * cell is exact,
+// so the fused sum has the bits of the separate one), and the used slots of an 8-wide
+// node from its meta bytes in one compare (QuantBox of wide_lanes.hpp).
 struct QBytes8 {
-  static __m256 load(const uint8_t* p) {
-    return _mm256_cvtepi32_ps(_mm256_cvtepu8_epi32(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(p))));
+  static __m256 plane(const uint8_t* p, __m256 origin, __m256 cell) {
+    const __m256 q = _mm256_cvtepi32_ps(_mm256_cvtepu8_epi32(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(p))));
+    return _mm256_fmadd_ps(q, cell, origin);
   }
   template <int W>
   static uint32_t used(const uint8_t* meta) {

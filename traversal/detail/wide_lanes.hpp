@@ -74,6 +74,7 @@ struct LaneBox {
     uint32_t mask = 0;
     for (int h = 0; h < W; h += L::N) {
       V tn = rs.tmin, box_far = L::splat(__builtin_inff());
+#pragma GCC unroll 3
       for (int a = 0; a < 3; ++a) {
         const V nd = (L::load(rows + rs.near_at[a] + h) - rs.org[a]) * rs.inv[a];
         const V fd = (L::load(rows + rs.far_at[a] + h) - rs.org[a]) * rs.inv[a];
@@ -96,8 +97,10 @@ using ExactBoxTest = LaneBox<bvhlab::simd::Lanes1, W, ScalarLeaf>;
 // Quantized nodes (core/wide_tree.hpp, QuantNode): each plane decoded as origin +
 // float(q) * cell, in the encoder's float operations, then the slab arithmetic of
 // LaneBox on the decoded planes, so a child is entered wherever its exact box would
-// be. Q turns N bytes into N float lanes (load) and says which of W slots are used
-// (used): one byte at a time here (QBytes1), the kernels' own instructions elsewhere.
+// be. Q decodes N bytes into N planes (plane: origin + float(q) * cell, where the
+// product is exact, so a fused multiply-add gives the same bits) and says which of W
+// slots are used (used): one byte at a time here (QBytes1), the kernels' own
+// instructions elsewhere.
 template <class L, int W, class Leaf, class Q>
 struct QuantBox {
   static_assert(W % L::N == 0);
@@ -108,8 +111,16 @@ struct QuantBox {
   static const Node& node(const bvhlab::WideView<W>& v, uint32_t i) { return v.qnodes[i]; }
   static uint32_t used(const Node& n) { return Q::template used<W>(n.meta); }
   static uint32_t leaves(const Node& n) { return used(n) & ~uint32_t(n.inner); }
-  static uint32_t child(const Node& n, int s) { return (n.inner >> s) & 1u ? n.child_base + n.meta[s] : n.leaf_first(s); }
-  static uint32_t count(const Node& n, int s) { return (n.inner >> s) & 1u ? 0u : 4u * n.leaf_packs(s); }
+  // Without branches: whether a hit child is a node or a leaf is data the predictor
+  // cannot learn.
+  static uint32_t child(const Node& n, int s) {
+    const uint32_t m = n.meta[s], inner = (n.inner >> s) & 1u;
+    const uint32_t as_node = n.child_base + m, as_leaf = n.leaf_base + 4u * (m & 31u);
+    return inner ? as_node : as_leaf;
+  }
+  static uint32_t count(const Node& n, int s) {
+    return (((n.inner >> s) & 1u) - 1u) & (4u * ((uint32_t(n.meta[s]) >> 5) + 1u));
+  }
   template <bool AnyHit>
   bool leaf(const bvhlab::TrianglePack4& p, uint32_t n, const bvhlab::RayPrecomp& r, bvhlab::Hit& best) const {
     return Leaf::template test<AnyHit>(p, n, r, best);
@@ -129,8 +140,8 @@ struct QuantBox {
       V tn = rs.tmin, box_far = L::splat(__builtin_inff());
 #pragma GCC unroll 3
       for (int a = 0; a < 3; ++a) {
-        const V np = origin[a] + Q::load(rows + rs.near_at[a] + h) * cell[a];
-        const V fp = origin[a] + Q::load(rows + rs.far_at[a] + h) * cell[a];
+        const V np = Q::plane(rows + rs.near_at[a] + h, origin[a], cell[a]);
+        const V fp = Q::plane(rows + rs.far_at[a] + h, origin[a], cell[a]);
         const V nd = (np - rs.org[a]) * rs.inv[a];
         const V fd = (fp - rs.org[a]) * rs.inv[a];
         tn = L::max(nd, tn);
@@ -146,7 +157,7 @@ struct QuantBox {
 
 // One byte, one lane: the scalar kernel's.
 struct QBytes1 {
-  static float load(const uint8_t* p) { return float(*p); }
+  static float plane(const uint8_t* p, float origin, float cell) { return origin + float(*p) * cell; }
   template <int W>
   static uint32_t used(const uint8_t* meta) {
     uint32_t m = 0;

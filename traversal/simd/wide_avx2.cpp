@@ -1,11 +1,13 @@
 // The AVX2 kernel: the eight child boxes of a node in one 256-bit register per slab
-// plane (target("avx2") enables no fused multiply-add), triangles four at a time.
+// plane, triangles four at a time. target("avx2,fma"): -ffp-contract=off keeps GCC from
+// fusing anything itself; the one explicit fused multiply-add decodes quantized planes,
+// where it gives the bits of the separate operations (simd_lanes.hpp, QBytes8).
 #include "core/simd.hpp"  // before the pragma: its shared copies are the portable ones
 #include "traversal/intersect.hpp"
 #include "traversal/traverse_wide.hpp"
 
 #pragma GCC push_options
-#pragma GCC target("avx2")
+#pragma GCC target("avx2,fma")
 #define BVHLAB_SIMD_TARGET_REGION
 
 #include "traversal/detail/tri4_sse.hpp"

@@ -8,7 +8,7 @@
 #include "traversal/traverse_wide.hpp"
 
 #pragma GCC push_options
-#pragma GCC target("avx512f,avx512vl")
+#pragma GCC target("avx512f,avx512vl,fma")
 #define BVHLAB_SIMD_TARGET_REGION
 
 #include "traversal/detail/tri4_sse.hpp"

@@ -24,10 +24,10 @@ using SseBox = LaneBox<Lanes4, W, Pack4Leaf>;
 // Quantized planes four at a time (pmovzxbd, cvtdq2ps) and the used slots of a node
 // from its meta bytes in one compare.
 struct QBytes4 {
-  static F4 load(const uint8_t* p) {
+  static F4 plane(const uint8_t* p, F4 origin, F4 cell) {
     int32_t x;
     __builtin_memcpy(&x, p, 4);
-    return F4(_mm_cvtepi32_ps(_mm_cvtepu8_epi32(_mm_cvtsi32_si128(x))));
+    return origin + F4(_mm_cvtepi32_ps(_mm_cvtepu8_epi32(_mm_cvtsi32_si128(x)))) * cell;
   }
   template <int W>
   static uint32_t used(const uint8_t* meta) {
