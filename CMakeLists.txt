@@ -122,6 +122,9 @@ install(TARGETS bvhlab RUNTIME DESTINATION bin)
 # build.embree_call_ms against (scripts/bench_embree_call.sh). Not installed.
 add_executable(bvhlab-embree-driver bench/embree_driver.cpp)
 target_link_libraries(bvhlab-embree-driver PRIVATE bvhlab_datasets embree TBB::tbb)
+# The machine's memory latency and bandwidth, the limits a traversal beyond the caches
+# waits on (scripts/bench_layouts.py records them beside its rates). Not installed.
+add_executable(bvhlab-membench bench/membench.cpp)
 # The chart scripts (`bvhlab plot`, eval's heatmap images), where the binary and the
 # Python module look for them once installed (measure/plot_script.cpp).
 install(DIRECTORY plot/ DESTINATION share/bvhlab/plot FILES_MATCHING PATTERN "*.py" PATTERN "__pycache__" EXCLUDE)

@@ -132,19 +132,22 @@ struct WideTree {
   // the scene (as Embree's triangle4i reads its vertices); else packs of four copied in
   // leaf order. Quantized layouts only (leaf=index).
   bool index_leaves = false;
+  size_t index_triangles = 0;  // index leaves: distinct scene triangles they read (36 bytes each)
 
   bool quantized() const { return quantize; }
 };
 
 // What traversal reads, in two parts: the nodes (quantized or not) and the leaves
-// (triangle indices, and the triangles copied in leaf order unless index_leaves).
+// (triangle indices, and the triangles copied in leaf order, or with index leaves the
+// scene's triangles they read, each once).
 template <int W>
 size_t wide_inner_bytes(const WideTree<W>& t) {
   return t.quantized() ? t.qnodes.size() * sizeof(QuantNode<W>) : t.nodes.size() * sizeof(WideNode<W>);
 }
 template <int W>
 size_t wide_leaf_bytes(const WideTree<W>& t) {
-  const size_t per_slot = t.index_leaves ? 0 : t.pack == 4 ? sizeof(TrianglePack4) / 4 : sizeof(Triangle);
+  if (t.index_leaves) return t.refs.size() * sizeof(uint32_t) + t.index_triangles * sizeof(Triangle);
+  const size_t per_slot = t.pack == 4 ? sizeof(TrianglePack4) / 4 : sizeof(Triangle);
   return t.refs.size() * (sizeof(uint32_t) + per_slot);
 }
 

@@ -239,6 +239,14 @@ WideTree<W> quantize_wide(const WideTree<W>& exact, const Scene& scene, bool ind
   out.quantize = true;
   if (exact.nodes.empty()) return out;
   Emitter<W>{exact, scene, out}.run();
+  if (index_leaves) {
+    std::vector<bool> seen(scene.triangle_count(), false);
+    for (uint32_t id : out.refs)
+      if (id != kEmptySlot && !seen[id]) {
+        seen[id] = true;
+        ++out.index_triangles;
+      }
+  }
   return out;
 }
 

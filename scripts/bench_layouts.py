@@ -10,9 +10,10 @@ with min and max, and the memory each holds; writes everything to OUT/bench.json
 with --chart, a chart per scene of memory (x) against Mrays/s (y).
 
   PYTHONPATH=build/release/python /usr/bin/python3 scripts/bench_layouts.py OUT \\
-      --scene cgal:refined_elephant@subdiv=2 --scene ../shared/scenes/sponza.obj=eye=...
+      --scene cgal:refined_elephant@subdiv=2 --scene "sponza.obj eye=..."
 
-A scene may carry its camera after '=' (the eval --camera syntax). Machine and CPU
+A scene may carry its camera after a space (the eval --camera syntax):
+--scene "sponza.obj eye=-13,3,0,target=13,4,0,fov=70". Machine and CPU
 flags are recorded in bench.json.
 """
 import argparse
@@ -87,7 +88,7 @@ def spread(values):
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("out")
-    ap.add_argument("--scene", action="append", required=True, help="SCENE or SCENE=CAMERA")
+    ap.add_argument("--scene", action="append", required=True, help="SCENE, or \"SCENE CAMERA\"")
     ap.add_argument("--layouts", default="bvh4,bvh8,bvh4q,bvh8q,bvh8q:leaf=index")
     ap.add_argument("--embree-accel", default="bvh4.triangle4,qbvh8.triangle4i")
     ap.add_argument("--rays", default="primary,shadow,diffuse")
@@ -107,7 +108,7 @@ def main():
     result = {"machine": {"cpu_flags": cpu_flags(), "platform": platform.platform(), "cpus": os.cpu_count()},
               "pipeline": args.pipeline, "rays": args.rays, "trace_runs": args.trace_runs, "scenes": {}}
     for item in args.scene:
-        scene_arg, _, camera = item.partition("=")
+        scene_arg, _, camera = item.partition(" ")
         rounds = []
         for r in range(args.rounds):
             f = os.path.join(args.out, "round_%s_%d.json" % (os.path.basename(scene_arg).replace(":", "_"), r))

@@ -418,9 +418,10 @@ TEST_CASE("quantized layouts: 64- and 80-byte nodes, no area added where the box
     uint64_t grid_only = 0;
     for (const RaySet& set : sets) grid_only += counted(q8, s, set);
     CHECK(grid_only > 0);
-    // leaf=index: indices alone, 4 bytes a slot.
+    // leaf=index: indices, 4 bytes a slot, and the scene's triangles they read, once each.
     const auto qi = std::get<WideTree<8>>(Layout::parse("bvh8q:leaf=index").make(t, s, exec));
-    CHECK(wide_stats(qi).leaf_bytes == qi.refs.size() * 4);
+    CHECK(qi.index_triangles == s.included_count());
+    CHECK(wide_stats(qi).leaf_bytes == qi.refs.size() * 4 + s.included_count() * sizeof(Triangle));
   }
   {
     // One leaf of 150 copies of a triangle (no builder can split them): the encoder
