@@ -98,6 +98,7 @@ def main():
     ap.add_argument("--width", type=int, default=256)
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--chart", action="store_true")
+    ap.add_argument("--membench", help="bvhlab-membench binary: record the machine's memory latency and bandwidth")
     ap.add_argument("--_round", nargs=3, help=argparse.SUPPRESS)
     args = ap.parse_args()
     args.layouts = args.layouts.split(",")
@@ -105,7 +106,14 @@ def main():
         one_round(args, args._round[0], args._round[1], args._round[2])
         return
     os.makedirs(args.out, exist_ok=True)
-    result = {"machine": {"cpu_flags": cpu_flags(), "platform": platform.platform(), "cpus": os.cpu_count()},
+    machine = {"cpu_flags": cpu_flags(), "platform": platform.platform(), "cpus": os.cpu_count()}
+    if args.membench:
+        machine["memory"] = json.loads(subprocess.run([args.membench, "--mib", "512"], check=True,
+                                                      capture_output=True, text=True).stdout)
+        print("memory: latency %.0f ns, read %.1f GB/s, copy %.1f GB/s (one thread; bvhlab-membench)"
+              % (machine["memory"]["latency_ns"]["median"], machine["memory"]["read_gb_per_s"]["median"],
+                 machine["memory"]["copy_gb_per_s"]["median"]))
+    result = {"machine": machine,
               "pipeline": args.pipeline, "rays": args.rays, "trace_runs": args.trace_runs, "scenes": {}}
     for item in args.scene:
         scene_arg, _, camera = item.partition(" ")
@@ -167,14 +175,22 @@ def chart(result, out, sets):
     for scene, table in result["scenes"].items():
         fig, axes = plt.subplots(1, len(sets), figsize=(5 * len(sets), 4.2), constrained_layout=True)
         for ax, s in zip(axes if len(sets) > 1 else [axes], sets):
+            labels = []  # points that coincide (Embree's default is one of its accelerators) share a label
             for name, row in table["tracers"].items():
                 m = row["rays"][s]["mrays"]
                 x = (row["memory_bytes"] or 0) / 2**20
                 marker = "s" if row["kind"] == "embree" else "o"
                 ax.errorbar([x], [m["median"]], yerr=[[m["median"] - m["min"]], [m["max"] - m["median"]]], fmt=marker,
                             capsize=3)
-                ax.annotate(name.replace("embree ", "E:"), (x, m["median"]), textcoords="offset points", xytext=(4, 4),
-                            fontsize=7)
+                text = name.replace("embree ", "E:")
+                for lab in labels:
+                    if abs(lab[0] - x) <= 0.01 * max(x, 1e-9) and abs(lab[1] - m["median"]) <= 0.03 * m["median"]:
+                        lab[2] += " = " + text
+                        break
+                else:
+                    labels.append([x, m["median"], text])
+            for x, y, text in labels:
+                ax.annotate(text, (x, y), textcoords="offset points", xytext=(4, 4), fontsize=7)
             ax.set_xlabel("memory (MiB): nodes and leaves; Embree: its allocations")
             ax.set_ylabel("Mrays/s, 1 thread (median, min-max)")
             ax.set_title("%s rays" % s)

@@ -246,7 +246,7 @@ TEST_CASE("cli: eval's and build's evaluation options are the table's, flag and 
       CHECK(h.out.find("  " + f.name + " ") != std::string::npos);
       CHECK(h.out.find(f.help.empty() ? o.help : f.help) != std::string::npos);
     }
-    CHECK(taken == (reader == EvalReader::Eval ? 17u : 2u));  // all but Python's quiet; embree_native and layout
+    CHECK(taken == (reader == EvalReader::Eval ? 18u : 2u));  // all but Python's quiet; embree_native and layout
   }
 }
 

@@ -660,7 +660,11 @@ def layout_variant(r):
         return None
     text = (r.get("experiment") or {}).get("layout", "")
     rest = [kv for kv in text.partition(":")[2].split(",") if kv and not kv.startswith("collapse=")]
-    return ", ".join([lay.get("collapse", "?")] + rest)
+    # The layout's family without its width (bvh4q, bvh8q -> "bvhq"), so that a quantized
+    # line is not drawn through the uncompressed points of its collapse.
+    family = "".join(c for c in lay.get("name", "bvh") if not c.isdigit())
+    head = lay.get("collapse", "?") if family == "bvh" else family + " " + lay.get("collapse", "?")
+    return ", ".join([head] + rest)
 
 
 
