@@ -35,6 +35,9 @@ struct CommonConfig {
   uint32_t min_leaf_size = 1;  // 1..max_leaf_size: never split below this count
   float ct = 1.f;              // SAH cost of an inner node (traversal step)
   float ci = 1.f;              // SAH cost of one triangle test
+  // Pre-splitting before any builder (builders/presplit.hpp): at most this fraction of
+  // the triangle count in extra references; 0 (the default): off.
+  float presplit = 0.f;
 };
 
 // Their descriptions; `max_leaf_limit` is the builder's own bound on max_leaf_size.
@@ -99,6 +102,12 @@ struct RegistryEntry {
   bool is_pass() const { return kind == StageKind::Pass; }
 };
 
+// Any builder after pre-splitting (builders/presplit.hpp, the common key presplit):
+// `build` runs on the context's input with large triangles cut into fragments, and
+// the tree is marked as having spatial splits where any fragment was made. The split
+// is reported as the stage's part "presplit".
+Tree build_presplit(const BuildContext& ctx, float budget, const std::function<Tree(const BuildContext&)>& build);
+
 // A builder's entry from its typed API: Config has a `CommonConfig common` member; its
 // own parameters are `own`, the common ones are added (bounded by `max_leaf_limit`).
 template <class Config>
@@ -113,7 +122,14 @@ RegistryEntry builder_entry(std::string name, std::string summary, std::vector<P
   RegistryEntry e{std::move(name), StageKind::Builder, std::move(summary), std::move(shown), nullptr, props};
   e.configure = [read, build](ParamReader& r) -> ConfiguredStage {
     const Config cfg = read_params(read, r);
-    return {[cfg, build](Tree& tree, const BuildContext& ctx) { tree = build(ctx, cfg); }, cfg.common};
+    return {[cfg, build](Tree& tree, const BuildContext& ctx) {
+              if (cfg.common.presplit > 0.f) {
+                tree = build_presplit(ctx, cfg.common.presplit, [&](const BuildContext& c) { return build(c, cfg); });
+                return;
+              }
+              tree = build(ctx, cfg);
+            },
+            cfg.common};
   };
   return e;
 }

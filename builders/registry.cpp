@@ -35,6 +35,9 @@ std::vector<Param<CommonConfig>> common_params(uint32_t max_leaf_limit) {
                     "max_leaf_size"),
       number_param(&CommonConfig::ct, "ct", 0.f, 1e6f, "SAH cost of traversing an inner node"),
       number_param(&CommonConfig::ci, "ci", 1e-6f, 1e6f, "SAH cost of one ray-triangle test"),
+      number_param(&CommonConfig::presplit, "presplit", 0.f, 1.f,
+                   "pre-split large triangles before the build (Karras & Aila 2013): at most this fraction of the "
+                   "triangle count in extra fragments; 0: off"),
   };
 }
 

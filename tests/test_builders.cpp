@@ -21,6 +21,7 @@
 #include "core/tree_io.hpp"
 #include "datasets/robustness.hpp"
 #include "datasets/scenes.hpp"
+#include "metrics/epo.hpp"
 #include "metrics/sah.hpp"
 #include "metrics/tree_stats.hpp"
 #include "traversal/rays.hpp"
@@ -152,7 +153,7 @@ void require_valid(const std::string& pipeline, const Scene& scene, unsigned thr
 }
 
 // Embree's own determinism is not ours to promise; see the determinism test below.
-bool is_reference_builder(const std::string& name) { return Registry::instance().find(name)->props.reference; }
+bool is_reference_builder(const std::string& pipeline) { return Pipeline::parse(pipeline).builder().props.reference; }
 
 }  // namespace
 
@@ -173,7 +174,7 @@ TEST_CASE("every builder is registered with a summary and documented keys", "[bu
 
 TEST_CASE("every builder gives valid trees on hand-made and pathological scenes", "[builders]") {
   const auto scenes = hand_scenes();
-  for (const auto& name : Registry::instance().builder_names())
+  for (const auto& name : test::every_builder_variant())
     for (const Scene& s : scenes) require_valid(name, s);
 }
 
@@ -196,10 +197,10 @@ TEST_CASE("every builder terminates on coincident centroids", "[builders]") {
   const Scene same = identical_triangles(100000);
   const Scene centred = coincident_centroids(20000);
   const std::vector<std::pair<const Scene*, std::string>> cases = {
-      {&same, ""}, {&same, ":max_leaf_size=1"}, {&centred, ""}, {&centred, ":max_leaf_size=1"}};
-  const std::vector<std::string> builders = Registry::instance().builder_names();
+      {&same, ""}, {&same, "max_leaf_size=1"}, {&centred, ""}, {&centred, "max_leaf_size=1"}};
+  const std::vector<std::string> builders = test::every_builder_variant();
   for (size_t b = 0; b < builders.size(); ++b)
-    for (const auto& [s, keys] : test::sampled(cases, b)) require_valid(builders[b] + keys, *s);
+    for (const auto& [s, keys] : test::sampled(cases, b)) require_valid(test::with_keys(builders[b], keys), *s);
 }
 
 TEST_CASE("every builder is deterministic across thread counts and runs", "[builders]") {
@@ -212,7 +213,7 @@ TEST_CASE("every builder is deterministic across thread counts and runs", "[buil
     return v;
   }();
   const std::vector<unsigned> counts = test::kSanitized ? std::vector<unsigned>{2u, 8u} : std::vector<unsigned>{1u, 2u, 8u, 2u};
-  const std::vector<std::string> builders = Registry::instance().builder_names();
+  const std::vector<std::string> builders = test::every_builder_variant();
   for (size_t b = 0; b < builders.size(); ++b) {
     const std::string& name = builders[b];
     bool reference_differs = false;
@@ -239,7 +240,7 @@ TEST_CASE("every builder gives valid trees on the default scenes", "[builders]")
   const std::vector<std::string> names = default_scenes();
   std::vector<Scene> scenes;
   for (const auto& scene_name : names) scenes.push_back(load_scene(scene_name, true));
-  const std::vector<std::string> builders = Registry::instance().builder_names();
+  const std::vector<std::string> builders = test::every_builder_variant();
   std::vector<size_t> index(scenes.size());
   for (size_t k = 0; k < index.size(); ++k) index[k] = k;
   for (size_t b = 0; b < builders.size(); ++b)
@@ -250,7 +251,7 @@ TEST_CASE("every builder gives valid trees on the procedural scenes", "[builders
   for (const auto& d : builtin_scenes()) {
     if (d.name.rfind("proc:", 0) != 0) continue;
     const Scene s = load_scene(d.name, true);
-    for (const auto& name : Registry::instance().builder_names()) require_valid(name, s);
+    for (const auto& name : test::every_builder_variant()) require_valid(name, s);
   }
 }
 
@@ -265,6 +266,43 @@ TEST_CASE("every builder gives a valid tree for a million triangles (150,000 und
   const Scene s = load_scene("proc:random:n=1000000", true);
 #endif
   for (const auto& name : Registry::instance().builder_names()) require_valid(name, s);
+}
+
+TEST_CASE("presplit: any builder takes it; fragments within the budget, marked as spatial splits, the same tree "
+          "at presplit=0, the stage's part reported, EPO lower on slivers",
+          "[builders][presplit]") {
+  const Scene s = slivers(4000, 21);
+  const uint32_t n = s.included_count();
+  for (const std::string& b : Registry::instance().builder_names()) {
+    INFO(b);
+    const Tree plain = build(b, s, 2);
+    const Tree split = build(b + ":presplit=0.5", s, 2);
+    CHECK(check_tree(split, s).empty());
+    CHECK(split.spatial_splits);
+    CHECK(split.refs.size() > n);
+    if (!plain.spatial_splits) CHECK(split.refs.size() <= n + n / 2);  // a leaf per reference: the budget
+    if (!is_reference_builder(b)) {
+      const uint64_t h = scene_hash(s);
+      CHECK(encode_tree(build(b + ":presplit=0", s, 2), s.triangle_count(), h) ==
+            encode_tree(plain, s.triangle_count(), h));
+    }
+  }
+  // The cut long triangles shrink the boxes that overlap them: EPO falls for a top-down
+  // and a bottom-up builder.
+  for (const char* b : {"binned_sah", "ploc"}) {
+    INFO(b);
+    CHECK(epo_cost(build(std::string(b) + ":presplit=0.5", s, 2), s).cost < 0.8 * epo_cost(build(b, s, 2), s).cost);
+  }
+  // The split is timed as a part of the builder's stage.
+  const Pipeline p = Pipeline::parse("binned_sah:presplit=0.3+treelet");
+  Executor exec(2);
+  std::vector<StageTime> times;
+  p.run(s, make_build_input(s), exec, nullptr, &times);
+  REQUIRE(times.size() == 2);
+  REQUIRE(times[0].parts.size() == 1);
+  CHECK(times[0].parts[0].first == "presplit");
+  CHECK(p.resolved_config()["presplit"] == Approx(0.3));
+  CHECK_THROWS_WITH(Pipeline::parse("binned_sah:presplit=1.5"), Catch::Contains("presplit"));
 }
 
 TEST_CASE("SAH ordering: sweep <= binned(256) + 1% and both well below median", "[builders]") {

@@ -232,6 +232,7 @@ TEST_CASE("watertight-edge corpus: the traversal agrees with the exact closest h
                                {0.375f, -0.875f, -0.25f}};
   std::vector<std::string> pipelines = Registry::instance().builder_names();
   pipelines.push_back("binned_sah+treelet");
+  pipelines.push_back(test::presplit_pipelines()[0]);  // fragments' boxes must cover shared edges too
   uint64_t total = 0, ties = 0;
   for (const Frame& f : frames) {
     const Scene s = grid(n, f.scale, f.offset, f.tilt_x, f.tilt_y);

@@ -156,6 +156,25 @@ std::vector<T> sampled(const std::vector<T>& axis, size_t i) {
   return {axis[i % axis.size()]};
 }
 
+// Pre-splitting, a stage any builder takes (its common key presplit): ahead of a
+// top-down and a bottom-up builder, a constant two pipelines whatever the registry
+// holds, in every loop over the builders (every_builder_variant) and pipelines.
+inline std::vector<std::string> presplit_pipelines() { return {"binned_sah:presplit=0.3", "ploc:presplit=0.3"}; }
+
+// Every registered builder, then the pre-split ones.
+inline std::vector<std::string> every_builder_variant() {
+  std::vector<std::string> out = Registry::instance().builder_names();
+  for (const std::string& p : presplit_pipelines()) out.push_back(p);
+  return out;
+}
+
+// More keys on a builder's text: "binned_sah" + "max_leaf_size=1" -> "binned_sah:max_leaf_size=1",
+// "binned_sah:presplit=0.3" + ... -> "binned_sah:presplit=0.3,max_leaf_size=1".
+inline std::string with_keys(const std::string& builder, const std::string& keys) {
+  if (keys.empty()) return builder;
+  return builder + (builder.find(':') == std::string::npos ? ":" : ",") + keys;
+}
+
 // Every registered builder, and every builder followed by each pass that keeps the
 // scene (a pass that moves the tree to another scene needs one): the loops over it check
 // a new stage by its registration alone. Under the sanitizers (3-7x slower) the passes
@@ -172,6 +191,7 @@ inline std::vector<std::string> every_pipeline() {
     for (const RegistryEntry& e : Registry::instance().entries())
       if (e.is_pass() && !e.props.needs_target_scene) out.push_back(b + "+" + e.name);
   }
+  for (const std::string& p : presplit_pipelines()) out.push_back(p);
   return out;
 }
 

@@ -219,6 +219,7 @@ SplitInput split_triangles(const Scene& scene, const BuildInput& in, double budg
   for (uint32_t k = 0; k < n; ++k) at[k + 1] = at[k] + made[k];
   BuildInput& o = out.input;
   o.triangle_count = in.triangle_count;
+  o.scene = in.scene;  // builders that clip (sbvh) cut the same triangles
   o.bounds.resize(at[n]);
   o.centroids.resize(at[n]);
   o.ids.resize(at[n]);
