@@ -210,21 +210,28 @@ std::vector<Param<QuantizeConfig>> quantize_params() {
   return ps;
 }
 
+// `shared`: the choice keys whose variants the tests check through another layout
+// (LayoutProperties::shared_keys): the collapse through bvh4/bvh8, and bvh4q's leaf=index
+// through bvh8q's (the leaf code does not depend on the width).
 template <int W>
-LayoutEntry quantized_entry(const char* name, const char* summary) {
+LayoutEntry quantized_entry(const char* name, const char* summary, std::vector<std::string> shared) {
   return layout_entry<QuantizeConfig>(
       name, uint32_t(W), summary, quantize_params(),
       [](const Tree& tree, const Scene& scene, const QuantizeConfig& cfg, Executor& exec) -> AnyWideTree {
         return quantized_wide<W>(tree, scene, cfg, exec);
       },
       [](const QuantizeConfig& cfg) { return std::string(to_string(cfg.collapse.collapse)); },
-      LayoutProperties{false, false, {}, {"collapse"}});
+      LayoutProperties{false, false, {}, std::move(shared)});
 }
 
-BVHLAB_REGISTER_LAYOUT(quantized_entry<4>("bvh4q", "bvh4 with child boxes as 8-bit offsets on a per-node grid "
-                                                   "(64-byte nodes, SSE kernel)"));
-BVHLAB_REGISTER_LAYOUT(quantized_entry<8>("bvh8q", "bvh8 with child boxes as 8-bit offsets on a per-node grid "
-                                                   "(80-byte nodes, AVX2 / AVX-512 kernels)"));
+BVHLAB_REGISTER_LAYOUT(quantized_entry<4>("bvh4q",
+                                          "bvh4 with child boxes as 8-bit offsets on a per-node grid (64-byte nodes, "
+                                          "SSE kernel)",
+                                          {"collapse", "leaf"}));
+BVHLAB_REGISTER_LAYOUT(quantized_entry<8>("bvh8q",
+                                          "bvh8 with child boxes as 8-bit offsets on a per-node grid (80-byte nodes, "
+                                          "AVX2 / AVX-512 kernels)",
+                                          {"collapse"}));
 
 }  // namespace
 

@@ -237,7 +237,13 @@ inline std::vector<WideCheck> wide_checks() {
   for (size_t k = 0; k < pipelines.size(); ++k) {
     const std::string& p = pipelines[k];
     const bool representative = p == "lbvh" || p == "binned_sah" || p == "sbvh";
-    WideCheck c{p, representative ? from_tree : sampled(from_tree, k)};
+    // The pre-split pipelines are trees of a kind the others cover (spatial splits:
+    // sbvh's): one variant each, by the rotation, in every build.
+    const std::vector<std::string> ps = presplit_pipelines();
+    const bool presplit = std::find(ps.begin(), ps.end(), p) != ps.end();
+    WideCheck c{p, representative ? from_tree
+                   : presplit     ? std::vector<std::string>{from_tree[k % from_tree.size()]}
+                                  : sampled(from_tree, k)};
     if (p == "binned_sah") c.layouts.insert(c.layouts.end(), from_scene.begin(), from_scene.end());
     out.push_back(std::move(c));
   }
