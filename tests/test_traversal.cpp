@@ -831,7 +831,13 @@ TEST_CASE("every registered builder, alone and with each pass: traversal equals 
     // The answers depend on the scene and rays alone: brute force once, not per pipeline.
     std::vector<std::vector<Hit>> truth;
     for (const RaySet& set : sets) truth.push_back(brute_force(s, set.rays, set.query, exec));
-    for (const std::string& b : builders) {
+    for (size_t i = 0; i < builders.size(); ++i) {
+      const std::string& b = builders[i];
+      // Under the sanitizers pipeline i meets scene i mod n only (test_trees.hpp's rule),
+      // but a Morton, a top-down and a spatial-split tree meet every scene.
+      const bool representative = b == "lbvh" || b == "binned_sah" || b == "sbvh";
+      if (bvhlab::test::kSanitized && !representative && i % scenes.size() != size_t(&name - scenes.data()))
+        continue;
       INFO(name << " / " << b);
       const Tree t = Pipeline::parse(b).run(s, in, exec);
       REQUIRE(check_tree(t, s).empty());

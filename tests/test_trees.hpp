@@ -217,13 +217,12 @@ inline std::vector<std::string> every_layout_variant() {
 // The registry-wide wide-tree test on one scene: which layout variants go through the
 // tree of which pipeline. A variant made from the scene alone (from_scene: Embree's
 // own wide trees) is the same whatever the pipeline built: it goes through binned_sah's
-// tree only. The others, in the release build, through every pipeline of
-// every_pipeline(): the full product. Under the sanitizers that product is sampled by
-// the rule of `sampled` above, so that it grows by a constant per new builder, pass or
-// layout (docs/robustness.md): pipeline k goes through variant k mod V alone (a rotation
-// over the V variants made from the tree), and the three representative trees, lbvh,
-// binned_sah and sbvh (a Morton, a top-down and a spatial-split tree), through every
-// variant. Every kernel, scene and ray set either way.
+// tree only. The others are a fixed sample that grows by a constant per new builder,
+// pass or layout (docs/robustness.md): the three representative trees, lbvh, binned_sah
+// and sbvh (a Morton, a top-down and a spatial-split tree), through every variant, and
+// pipeline k through variant k mod V (a rotation over the V variants made from the
+// tree), in release also through variant (k + V/2) mod V. Every kernel, scene and ray
+// set either way.
 struct WideCheck {
   std::string pipeline;
   std::vector<std::string> layouts;
@@ -241,9 +240,13 @@ inline std::vector<WideCheck> wide_checks() {
     // sbvh's): one variant each, by the rotation, in every build.
     const std::vector<std::string> ps = presplit_pipelines();
     const bool presplit = std::find(ps.begin(), ps.end(), p) != ps.end();
-    WideCheck c{p, representative ? from_tree
-                   : presplit     ? std::vector<std::string>{from_tree[k % from_tree.size()]}
-                                  : sampled(from_tree, k)};
+    // The others: one variant by the rotation under the sanitizers, two in release (the
+    // layouts' code does not depend on the builder, and each builder's tree kind is one of
+    // the representatives'), so a new builder or layout adds a constant, not a product.
+    const size_t v = from_tree.size();
+    std::vector<std::string> rotated{from_tree[k % v]};
+    if (!kSanitized && !presplit && v > 1) rotated.push_back(from_tree[(k + v / 2) % v]);
+    WideCheck c{p, representative ? from_tree : rotated};
     if (p == "binned_sah") c.layouts.insert(c.layouts.end(), from_scene.begin(), from_scene.end());
     out.push_back(std::move(c));
   }
