@@ -257,7 +257,12 @@ TEST_CASE("watertight-edge corpus: the traversal agrees with the exact closest h
     // The brute-force exact answers depend on the scene and rays alone: searched once
     // per frame, each tree's answers checked against them.
     const std::vector<ExactClosest> exact = exact_closest_hits(s, nullptr, rays, idx);
-    for (const std::string& p : pipelines) {
+    for (size_t pi = 0; pi < pipelines.size(); ++pi) {
+      const std::string& p = pipelines[pi];
+      // Under the sanitizers pipeline i meets frame i mod n only (test_trees.hpp's rule),
+      // a Morton, a top-down and a spatial-split tree every frame.
+      const bool representative = p == "lbvh" || p == "binned_sah" || p == "sbvh";
+      if (test::kSanitized && !representative && pi % frames.size() != size_t(&f - frames.data())) continue;
       INFO(p << ", scale " << f.scale << ", offset " << f.offset.x << ", tilt " << f.tilt_x);
       const Tree t = build(p, s, 2);
       REQUIRE(check_tree(t, s).empty());
